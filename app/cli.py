@@ -13,7 +13,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the process exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "reproduce":
-        from app import reproduce
+        from app.paper import reproduce
 
         return reproduce.main(argv[1:])
     if argv and argv[0] == "robots":

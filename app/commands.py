@@ -137,7 +137,7 @@ class SwitchRobot:
 
 @dataclass(frozen=True)
 class LoadCase:
-    """Load one of the paper's case studies (``app.cases.CASES``): robot, q0, gains, reference, obstacle."""
+    """Load one of the paper's case studies (``app.paper.cases.CASES``): robot, q0, gains, reference, obstacle."""
 
     name: str
 

@@ -49,14 +49,14 @@ SPEED_LIMIT_RANGE = (0.1, 100.0)
 
 
 def load_cases() -> Any | None:
-    """The paper's case studies module ``app.cases`` if it is installed, else None.
+    """The paper's case studies module ``app.paper.cases`` if it is installed, else None.
 
     Contract: ``CASES`` (name -> case) and ``build(name, units="m")``
     returning an object with the robot name, ``q0``, ``joint_mask``, ``params`` (``SimulationParams``),
     ``reference``, ``duration`` and ``obstacle``.
     """
     try:
-        from app import cases
+        from app.paper import cases
     except ImportError:
         return None
     return cases if hasattr(cases, "CASES") and hasattr(cases, "build") else None
@@ -794,7 +794,7 @@ class Runner:
     def _load_case(self, name: str) -> None:
         cases = load_cases()
         if cases is None:
-            raise fc.InvalidParameterError("case", name, "a case of app.cases (not installed yet)")
+            raise fc.InvalidParameterError("case", name, "a case of app.paper.cases (not installed yet)")
         if name not in cases.CASES:
             raise fc.InvalidParameterError("case", name, "one of " + ", ".join(repr(c) for c in cases.CASES))
         case = cases.build(name, units="m")

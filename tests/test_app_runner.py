@@ -473,7 +473,7 @@ def test_custom_loader_is_used_for_urdf_paths(ur5, planar):
 @pytest.mark.parametrize("name", ["case1", "case2", "case3", "case4"])
 def test_case_studies_load_their_robot_gains_and_reference(runner, name):
     cases = load_cases()
-    assert cases is not None, "app.cases must provide CASES and build()"
+    assert cases is not None, "app.paper.cases must provide CASES and build()"
     setup = cases.build(name, units="m")
     runner.submit(cmd.LoadCase(name))
     frame = runner.advance(200)

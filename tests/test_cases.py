@@ -1,4 +1,4 @@
-"""The case definitions of app/cases.py: contents, unit conversion and validation (no plotting)."""
+"""The case definitions of app/paper/cases.py: contents, unit conversion and validation (no plotting)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import fi_core as fc
-from app import cases
-from app.reproduce import simulate
+from app.paper import cases
+from app.paper.reproduce import simulate
 
 
 @pytest.mark.parametrize("name", list(cases.CASES))
@@ -123,6 +123,6 @@ def test_bad_ee_link_and_alpha_raise():
 
 
 def test_cases_module_imports_neither_viser_nor_matplotlib():
-    code = "import sys, app.cases; print(any(m in sys.modules for m in ('viser', 'matplotlib')))"
+    code = "import sys, app.paper.cases; print(any(m in sys.modules for m in ('viser', 'matplotlib')))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

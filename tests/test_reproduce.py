@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 
 import fi_core as fc
-from app import cases, cli, reproduce
-from app.reproduce import simulate
+from app import cli
+from app.paper import cases, reproduce
+from app.paper.reproduce import simulate
 
 
 def fast(name: str, duration: float, dt: float = 0.004, **overrides) -> dict:

@@ -1,6 +1,6 @@
 """``fi-demo reproduce [case1|case2|case3|case4|all] [--out DIR]``: the paper's section 6, headless.
 
-For every run of the chosen cases (see :data:`app.cases.CASES`) this simulates the closed loop, prints one
+For every run of the chosen cases (see :data:`app.paper.cases.CASES`) this simulates the closed loop, prints one
 line of progress, and writes into DIR:
 
 * ``<case>_<run>.csv``: the run sampled every ``csv_every`` steps (t, q, q_dot, reference, position,
@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 import fi_core as fc
-from app import cases as cases_mod
-from app.cases import TRANSIENT, CaseSetup, RunSpec
+from app.paper import cases as cases_mod
+from app.paper.cases import TRANSIENT, CaseSetup, RunSpec
 
 SPEED_CAP = 1e4
 """rad/s: a run is stopped (and flagged) once a joint speed exceeds this, long before inf/NaN."""
@@ -391,7 +391,7 @@ def main(argv: list[str] | None = None) -> int:
             write_csv(result, out / f"{name}_{result.spec.key}.csv")
             records.append(result.summary)
         if not args.no_figures:
-            from app import figures
+            from app.paper import figures
 
             for path in figures.plot_case(name, results, out):
                 print(f"{name} figure {path}")

@@ -1,7 +1,7 @@
 """The four case studies of the paper's section 6 as pure data: robot, gains, reference, duration.
 
 Each case is built on ``fi_core`` and ``robots`` only (no viser, no matplotlib), so the headless
-reproduction (:mod:`app.reproduce`) and the browser app's presets run exactly the same setups.
+reproduction (:mod:`app.paper.reproduce`) and the browser app's presets run exactly the same setups.
 
 Units. Cases I-III were tuned by the paper with lengths in centimetres (Gamma = I and 25 I, the DLS damping
 delta = 300 cm^2 and threshold w0 = 10^3 cm^3); Case IV is the unitless planar arm (l = 2, 1, 1), which we

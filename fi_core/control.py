@@ -56,35 +56,64 @@ def singular_values(K: np.ndarray) -> np.ndarray:
     return np.linalg.svd(np.asarray(K, dtype=float), compute_uv=False)
 
 
-def dls_damping(w: np.ndarray, delta: float, w0: float) -> np.ndarray:
-    """Variable damping of Nakamura & Hanafusa: ``lambda^2 = delta (1 - w/w0)^2`` if ``w < w0``, else 0."""
+def dls_damping(w: np.ndarray, delta: float | np.ndarray, w0: float | np.ndarray) -> np.ndarray:
+    """Variable damping of Nakamura & Hanafusa: ``lambda^2 = delta (1 - w/w0)^2`` if ``w < w0``, else 0.
+
+    ``delta`` and ``w0`` are scalars or arrays broadcasting with w (per-robot gains of a batch); w0 <= 0
+    means no singular neighbourhood at all (plain, undamped least squares).
+    """
     w = np.asarray(w, dtype=float)
-    if w0 <= 0.0:  # no singular neighbourhood at all: plain (undamped) least squares
+    if np.ndim(w0) == 0 and w0 <= 0.0:
         return np.zeros_like(w)
-    return np.where(w < w0, delta * (1.0 - w / w0) ** 2, 0.0)
+    w0 = np.asarray(w0, dtype=float)
+    ratio = w / np.where(w0 > 0.0, w0, 1.0)
+    return np.where((w0 > 0.0) & (w < w0), delta * (1.0 - ratio) ** 2, 0.0)
 
 
-def dls_control(K: np.ndarray, v: np.ndarray, delta: float, w0: float) -> np.ndarray:
+def dls_control(
+    K: np.ndarray, v: np.ndarray, delta: float | np.ndarray, w0: float | np.ndarray, w: np.ndarray | None = None
+) -> np.ndarray:
     """Damped least squares ``u = K^T (K K^T + lambda^2 I)^{-1} v`` with the variable damping above.
 
+    The damping schedule reads the manipulability ``w`` of the *task* rows. With an obstacle the inverted
+    matrix is ``K_+ = [K; K_f]`` (eq. 23); on a 6-DoF arm with a pose task it has 7 rows, so its own
+    ``sqrt(det(K_+ K_+^T))`` is always 0 and would keep DLS fully damped. Pass ``w`` of the task rows K
+    then (``Simulation`` does). With more rows than columns the equivalent ``(K^T K + lambda^2 I)^{-1} K^T v``
+    is solved, which is the least-squares solution when the damping is 0.
+
     Args:
-        K: (..., m, n) Jacobian.
+        K: (..., m, n) matrix to invert (the task Jacobian, or K_+ with an obstacle row).
         v: (..., m) Cartesian command.
-        delta: Maximum damping ``lambda^2`` (units of K squared; the paper: 300 with lengths in cm).
-        w0: Manipulability below which damping starts (units of K^m; the paper: 10^3 cm^3).
+        delta: Maximum damping ``lambda^2`` (units of K squared; the paper: 300 with lengths in cm); a
+            scalar or (...) over a batch.
+        w0: Manipulability below which damping starts (units of w: m^3 for a 3-D position or pose task,
+            m^2 for a planar 2-row task; the paper: 10^3 cm^3); a scalar or (...) over a batch.
+        w: (...) manipulability of the task rows that the schedule uses; default ``sqrt(det(K K^T))`` of K.
     """
     K = np.asarray(K, dtype=float)
-    KKt = K @ K.swapaxes(-1, -2)
-    m = K.shape[-2]
-    w = np.sqrt(np.maximum(np.linalg.det(KKt), 0.0))
+    m, n = K.shape[-2], K.shape[-1]
+    Kt = K.swapaxes(-1, -2)
+    KKt = K @ Kt
+    if w is None:
+        w = np.sqrt(np.maximum(np.linalg.det(KKt), 0.0))
     lam2 = dls_damping(w, delta, w0)
-    A = KKt + lam2[..., None, None] * np.eye(m)
-    try:
-        y = np.linalg.solve(A, v[..., None])[..., 0]
-    except np.linalg.LinAlgError:
-        # Exactly singular and undamped (w0 = 0 at a singularity): fall back to the least-squares solution.
-        y = _mv(np.linalg.pinv(A), v)
-    return _mv(K.swapaxes(-1, -2), y)
+    undamped = lam2 == 0.0
+    if np.all(undamped):
+        # No damping: the least-squares solution K^+ v, which equals K^T (K K^T)^{-1} v when K K^T is regular
+        # and stays defined when it is not (e.g. the obstacle row K_f of the end-effector point is a
+        # combination of the position rows).
+        return pinv_control(K, v)
+    if m <= n:
+        A, rhs, back = KKt + lam2[..., None, None] * np.eye(m), v, True
+    else:  # K^T (K K^T + l I)^-1 = (K^T K + l I)^-1 K^T: the smaller system
+        A, rhs, back = Kt @ K + lam2[..., None, None] * np.eye(n), _mv(Kt, v), False
+    if np.any(undamped):  # a batch with both kinds: damp nothing where lam2 = 0, then redo those by pinv
+        A = np.where(undamped[..., None, None], np.eye(A.shape[-1]), A)
+    y = np.linalg.solve(A, rhs[..., None])[..., 0]  # A is regular: lambda^2 > 0 where it was not replaced
+    u = _mv(Kt, y) if back else y
+    if np.any(undamped):
+        u[undamped] = pinv_control(K[undamped], v[undamped])
+    return u
 
 
 def transpose_control(K: np.ndarray, v: np.ndarray, alpha: float) -> np.ndarray:

@@ -7,7 +7,8 @@ One :meth:`Simulation.step` does, at time t with state (q, Theta):
    ``v = r_dot + Lambda e`` (eqs. 11, 35);
 3. with an obstacle, the augmentation ``K_+ = [K; K_f]``, ``v_+ = [v; -f]`` (eqs. 23-25);
 4. the method: FI (Theta advanced over dt with K frozen, then ``u = Theta Theta^T K^T v``, eq. 21, using the
-   updated Theta), pinv, DLS or the transpose;
+   updated Theta), pinv, DLS (its damping schedule reads the manipulability of the task rows K, never of
+   K_+) or the transpose; this u, before the joint speed limit, is ``Snapshot.u_command``;
 5. ``q <- q + dt u`` on the unlocked joints.
 
 The returned :class:`Snapshot` describes the instant t (q(t), u(t), errors at t); the state then holds t + dt.
@@ -27,6 +28,7 @@ import numpy as np
 
 from fi_core import control, quaternion
 from fi_core import obstacle as obstacle_mod
+from fi_core import task as task_mod
 from fi_core.chain import Chain
 from fi_core.exceptions import InvalidParameterError, NumericalError, ShapeError
 from fi_core.filtered_inverse import GAMMA_MAX, INTEGRATORS, LAWS, integrate_theta
@@ -69,7 +71,8 @@ class SimulationParams:
     dls_delta: float = 0.03
     """DLS maximum damping lambda^2, m^2 (the paper's 300 cm^2)."""
     dls_w0: float = 1e-3
-    """DLS manipulability threshold w0, m^3 for a 3-row task (the paper's 10^3 cm^3)."""
+    """DLS manipulability threshold w0 on w = sqrt(det(K K^T)) of the task rows K (never of K_+ with the
+    obstacle row): m^3 for a 3-D position or pose task (the paper's 10^3 cm^3), m^2 for a planar 2-row task."""
     transpose_alpha: float = 10.0
     """Gain of the transpose law, 1/(s m^2)."""
     obstacle: Obstacle | None = None
@@ -230,7 +233,13 @@ class Snapshot:
     q: np.ndarray
     """(..., n) joint positions."""
     q_dot: np.ndarray
-    """(..., n) joint velocities u (zero on locked joints)."""
+    """(..., n) joint velocities applied over the step, rad/s (m/s for prismatic joints): u after the joint
+    speed limit, zero on locked joints."""
+    u_command: np.ndarray
+    """(..., n_active) the law's joint velocity u *before* the joint speed limit, rad/s (m/s for prismatic
+    joints), over the active joints ``Simulation.active``: what the method asked for (pinv's speed explodes
+    near a singularity even when the limit keeps q_dot bounded). Equal to ``q_dot[..., active]`` when no
+    limit is set or it is not reached."""
     position: np.ndarray
     """(..., 3) end-effector position p, m."""
     rotation: np.ndarray = field(repr=False)
@@ -291,7 +300,9 @@ class Snapshot:
 
     @cached_property
     def manipulability(self) -> np.ndarray:
-        """w = sqrt(det(K K^T)) of the task Jacobian."""
+        """(...) w = sqrt(det(K K^T)) of the task Jacobian K (without the obstacle row): the w that DLS's
+        damping schedule compares with ``dls_w0``. Units: m^3 for a 3-D position or pose task (the
+        orientation rows are dimensionless), m^2 for a planar 2-row task (m^k for k position rows)."""
         if self.K.shape[-1] == 0:
             return np.zeros(self.K.shape[:-2])
         return control.manipulability(self.K)
@@ -488,19 +499,13 @@ class Simulation:
         if not self._all_active:
             J_lin, J_ang = J_lin.take(active, axis=-1), J_ang.take(active, axis=-1)  # (..., 3, n_active)
         e_p = ref.position - p
-        quat = None
+        quat = e_o = None
         if prm.task == "pose":
             quat = _signed_quat(R_ee, ref.quat)
             e_o = quaternion.orientation_error(ref.quat, quat)  # eq. (34)
-            K = np.concatenate((J_lin, J_ang), axis=-2)
-            v = np.concatenate((ref.velocity + prm.lambda_p * e_p, ref.omega + prm.lambda_o * e_o), axis=-1)  # eq. (35)
-        elif prm.position_axes == (0, 1, 2):
-            K = J_lin
-            v = ref.velocity + prm.lambda_p * e_p  # eq. (11)
-        else:
-            ax = list(prm.position_axes)
-            K = J_lin[..., ax, :]
-            v = ref.velocity[ax] + prm.lambda_p * e_p[..., ax]
+        K, v = task_mod.compute_task(
+            prm.task, prm.position_axes, J_lin, J_ang, e_p, e_o, ref.velocity, ref.omega, prm.lambda_p, prm.lambda_o
+        )  # eqs. (11), (35)
         f = self._zero_f
         K_aug, v_aug = K, v
         if prm.obstacle is not None:
@@ -522,9 +527,12 @@ class Simulation:
         elif prm.method == "pinv":
             u = control.pinv_control(K_aug, v_aug)
         elif prm.method == "dls":
-            u = control.dls_control(K_aug, v_aug, prm.dls_delta, prm.dls_w0)
+            # The damping schedule reads w of the task rows K, not of K_+ (7 x 6 for pose + obstacle on a
+            # 6-DoF arm, whose w is always 0).
+            u = control.dls_control(K_aug, v_aug, prm.dls_delta, prm.dls_w0, control.manipulability(K))
         else:
             u = control.transpose_control(K_aug, v_aug, prm.transpose_alpha)
+        u_command = u
         if prm.joint_speed_limit is not None and len(active):
             peak = np.max(np.abs(u), axis=-1, keepdims=True)
             u = u * np.minimum(1.0, prm.joint_speed_limit / np.maximum(peak, 1e-300))
@@ -546,6 +554,7 @@ class Simulation:
             t=self._t,
             q=q,
             q_dot=q_dot,
+            u_command=u_command,
             position=p,
             rotation=R_ee,
             position_ref=ref.position,

@@ -1,8 +1,10 @@
 """The running demo: a viser server, the simulation thread, the scene, the panel, and the render loop.
 
-``Demo`` owns two threads: the runner's simulation thread (1 kHz, the only writer of simulation state)
-and a render thread that shows the latest frame in the scene at up to ``RENDER_HZ`` and refreshes the panel
-and plots at ``PANEL_HZ``. Browsers can connect and leave at any time: they all see the one shared scene.
+``Demo`` wires the session layer (:mod:`app.session`: the runner thread, 1 kHz, the only writer of
+simulation state) to the view (:mod:`app.view`: scene, panel, plots, which read nothing but frames and
+send nothing but commands), and runs a render thread that shows the latest frame in the scene at up to
+``RENDER_HZ`` and refreshes the panel and plots at ``PANEL_HZ``. Browsers can connect and leave at any
+time: they all see the one shared scene.
 """
 
 from __future__ import annotations
@@ -10,12 +12,13 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Mapping
 
 import viser
 
-from app.gui import Gui
-from app.runner import Runner
-from app.scene import Scene
+from app.session.runner import Runner
+from app.view.panel import Panel
+from app.view.scene import Scene
 
 logger = logging.getLogger(__name__)
 
@@ -31,27 +34,54 @@ class Demo:
     Args:
         server: The viser server (its scene and GUI are taken over).
         runner: The simulation (not started yet).
-        robot_choices: Robot dropdown label -> (name or URDF path, ee_link or None).
+        robot_choices: Robot dropdown label -> (name or URDF path, ee_link or None), the robots known at
+            start-up (default: the runner's).
     """
 
-    def __init__(self, server: viser.ViserServer, runner: Runner, robot_choices: dict[str, tuple[str, str | None]]):
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        runner: Runner,
+        robot_choices: Mapping[str, tuple[str, str | None]] | None = None,
+    ) -> None:
         self.server = server
         self.runner = runner
-        self.scene = Scene(server, runner)
-        self.gui = Gui(server, runner, self.scene, robot_choices)
+        if robot_choices is not None:
+            runner.set_robot_choices(robot_choices)
+        frame = runner.frame
+        self.scene = Scene(server, runner.submit)
+        self.scene.render(frame)
+        self.gui = Panel(server, runner.submit, self.scene, frame)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._last_seq = -1
+        self._last_seq = frame.seq
         self._last_panel = 0.0
+        self._failure: str | None = None
+        self.failures = 0
+        """Frames the view failed to show (each distinct failure is logged once)."""
 
     def render_once(self, panel: bool = True) -> None:
-        """Show the runner's latest frame now (the render loop's body; tests call it directly)."""
+        """Show the runner's latest frame now (the render loop's body; tests call it directly).
+
+        A frame the view fails to show is skipped and the failure logged once (not at every frame); the
+        scene is rebuilt from the next frame, so one bad frame cannot freeze the view.
+        """
         frame = self.runner.frame
-        if frame.seq != self._last_seq:
-            self.scene.render(frame)
-            self._last_seq = frame.seq
-        if panel:
-            self.gui.refresh(frame)
+        try:
+            if frame.seq != self._last_seq:
+                self._last_seq = frame.seq  # a frame that fails is not tried again
+                self.scene.render(frame)
+            if panel:
+                self.gui.refresh(frame)
+        except Exception as exc:  # the view must keep going whatever one frame did
+            self.failures += 1
+            message = f"{type(exc).__name__}: {exc}"
+            if message != self._failure:
+                logger.exception("the view could not show frame %d (logged once)", frame.seq)
+                self._failure = message
+            self.scene.invalidate()
+            return
+        self._failure = None
 
     def _render_loop(self) -> None:
         while not self._stop.is_set():
@@ -61,13 +91,10 @@ class Demo:
             # often leaves the CPU to the 1 kHz simulation, so the arm moves in real time, only less smoothly.
             behind = frame.playing and 0.0 < frame.rtf < 0.95 * frame.time_scale
             period = 1.0 / (SLOW_RENDER_HZ if behind else RENDER_HZ)
-            try:
-                panel = start - self._last_panel >= 1.0 / PANEL_HZ
-                if panel:
-                    self._last_panel = start
-                self.render_once(panel)
-            except Exception:  # the view must keep going whatever one frame did
-                logger.exception("render loop: a frame failed")
+            panel = start - self._last_panel >= 1.0 / PANEL_HZ
+            if panel:
+                self._last_panel = start
+            self.render_once(panel)
             self._stop.wait(max(0.0, period - (time.perf_counter() - start)))
 
     def start(self) -> None:

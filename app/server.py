@@ -29,7 +29,7 @@ class DemoError(FiError, RuntimeError):
 
 def build_parser() -> argparse.ArgumentParser:
     import robots
-    from app import targets
+    from app.session import targets
 
     parser = argparse.ArgumentParser(
         prog="fi-demo",
@@ -91,7 +91,7 @@ def check_port_free(host: str, port: int) -> None:
 
 
 def parse_ghosts(text: str) -> tuple[str, ...]:
-    from app.runner import GHOST_METHODS
+    from app.session.arms import GHOST_METHODS
 
     if text.strip() == "none":
         return ()
@@ -117,9 +117,9 @@ def start(args: argparse.Namespace) -> tuple[Any, Any]:
         DemoError: bad robot or URDF, busy port, bad options.
     """
     import robots
-    from app.commands import SetTargetSource
     from app.demo import Demo
-    from app.runner import Runner
+    from app.session.commands import SetTargetSource
+    from app.session.runner import Runner
 
     if args.ee is not None and args.urdf is None:
         raise DemoError("--ee needs --urdf (bundled robots have their end-effector set)")

@@ -17,10 +17,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-CHROMIUM_ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-]  # fmt: skip
+from tests.browser_flags import CHROMIUM, CHROMIUM_ARGS  # noqa: E402  (one list for every script)
 
 
 def main() -> int:
@@ -35,14 +32,14 @@ def main() -> int:
     from playwright.sync_api import sync_playwright
 
     from app import server
-    from app.commands import SetPlaying
+    from app.session.commands import SetPlaying
 
     srv, demo = server.start(
         server.build_parser().parse_args(["--port", "0", "--scenario", "line through singularity"])
     )
     try:
         with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS)
+            browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
             page = browser.new_page(viewport={"width": args.width, "height": args.height})
             page.goto(f"http://127.0.0.1:{srv.get_port()}")
             page.get_by_text("FI composite (eq. 18)").first.wait_for(timeout=60_000)

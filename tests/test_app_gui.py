@@ -1,31 +1,35 @@
 """The real GUI and scene on a headless viser server: controls set from Python change the simulation.
 
 ``handle.value = x`` runs the control's callbacks synchronously (buttons too), exactly the code a browser
-triggers; the runner's queue is then drained synchronously, so no test sleeps except the threaded ones.
+triggers; the runner's queue is then drained synchronously, so no test sleeps (the threaded ones poll).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import threading
-import time
 
 import numpy as np
 import pytest
 import viser
+from conftest import wait_for
 
 import fi_core as fc
 import robots
-from app import commands as cmd
-from app import handlers
 from app.demo import Demo
-from app.gui import source_labels, status_text
-from app.runner import ARMS, Runner
+from app.session import commands as cmd
+from app.session.arms import ARMS
+from app.session.runner import Runner
+from app.view import handlers
+from app.view.status import status_text
 
 
-@pytest.fixture(scope="module")
-def ur5():
-    return robots.load("ur5")
+def sim(demo, arm="main"):
+    return demo.runner.session.arms.sims[arm]
+
+
+def source_labels(demo):
+    return dict(demo.runner.frame.target_sources)
 
 
 @pytest.fixture
@@ -39,7 +43,8 @@ def demo(ur5):
 
 
 def settle(demo, steps=1):
-    """Apply what the controls queued, step, and show the result in the scene and the panel."""
+    """Apply what the controls queued (and the loads they started), step, show the result in scene and panel."""
+    demo.runner.settle()
     demo.runner.advance(steps)
     demo.render_once()
     return demo.runner.frame
@@ -62,13 +67,14 @@ def test_sliders_change_every_arm(demo, control, value, field, expected):
     getattr(demo.gui, control).value = value
     settle(demo)
     for arm in ARMS:
-        assert getattr(demo.runner.simulation(arm).params, field) == pytest.approx(expected)
+        assert getattr(sim(demo, arm).params, field) == pytest.approx(expected)
 
 
 def test_log_sliders_show_their_value_in_the_label(demo):
     demo.gui.gui_gamma.value = 7.0
     demo.gui.gui_dls_w0.value = -2.0
     demo.gui.gui_alpha.value = 3.0
+    settle(demo)
     assert "1e+07" in demo.gui.gui_gamma.label
     assert "0.01" in demo.gui.gui_dls_w0.label
     assert "1e+03" in demo.gui.gui_alpha.label
@@ -87,23 +93,23 @@ def test_method_dropdown(demo):
     for label, (method, law) in handlers.METHOD_CHOICES.items():
         demo.gui.gui_method.value = label
         frame = settle(demo)
-        assert demo.runner.simulation().params.method == method
+        assert sim(demo).params.method == method
         if method == "fi":
-            assert demo.runner.simulation().params.law == law
+            assert sim(demo).params.law == law
         assert frame.arms["main"].label in label or label.startswith(frame.arms["main"].label)
 
 
 def test_task_dropdown_hides_the_rotation_rings_in_position_mode(demo):
     demo.gui.gui_task.value = "position only"
     settle(demo)
-    assert demo.runner.params.task == "position" and demo.scene.target.disable_rotations
+    assert demo.runner.session.params.task == "position" and demo.scene.target.disable_rotations
     demo.gui.gui_task.value = "full pose"
     settle(demo)
-    assert demo.runner.params.task == "pose" and not demo.scene.target.disable_rotations
+    assert demo.runner.session.params.task == "pose" and not demo.scene.target.disable_rotations
 
 
 def test_target_dropdown_offers_drag_the_trajectories_and_the_cases(demo):
-    labels = source_labels(demo.runner)
+    labels = source_labels(demo)
     assert set(demo.gui.gui_source.options) == set(labels)
     assert {"drag", "circle", "line through singularity", "out of reach and back"} <= set(labels.values())
     assert {"case1", "case2", "case3", "case4"} <= set(labels.values())
@@ -115,10 +121,10 @@ def test_target_dropdown_offers_drag_the_trajectories_and_the_cases(demo):
 
 
 def test_choosing_a_case_study_switches_robot_and_sets_the_controls(demo):
-    label = next(k for k, v in source_labels(demo.runner).items() if v == "case4")
+    label = next(k for k, v in source_labels(demo).items() if v == "case4")
     demo.gui.gui_source.value = label
     frame = settle(demo, 10)
-    assert frame.case == "case4" and frame.robot == "planar_3r"
+    assert frame.case == "case4" and frame.robot.name == "planar_3r"
     assert demo.gui.gui_obstacle.value is True  # the case's obstacle, shown in the panel
     assert demo.gui.gui_robot.value == "planar_3r" and len(demo.gui.gui_locks) == 3
     assert demo.gui.gui_gamma.value == pytest.approx(np.log10(frame.params.gamma))
@@ -128,12 +134,12 @@ def test_choosing_a_case_study_switches_robot_and_sets_the_controls(demo):
 def test_robot_dropdown_rebuilds_scene_and_robot_controls(demo):
     demo.gui.gui_robot.value = "planar_3r"
     frame = settle(demo)
-    assert frame.robot == "planar_3r" and demo.runner.model.n_dof == 3
+    assert frame.robot.name == "planar_3r" and demo.runner.session.chain.n_dof == 3
     assert len(demo.gui.gui_locks) == 3 and "folded singular" in demo.gui.gui_preset.options
-    assert demo.scene._model_version == frame.model_version
+    assert demo.scene._robot_version == frame.robot.version
     demo.gui.gui_locks[1].value = True
     settle(demo)
-    assert demo.runner.params.joint_mask == (True, False, True)
+    assert demo.runner.session.params.joint_mask == (True, False, True)
 
 
 def test_a_user_urdf_is_listed_first_and_can_be_left_and_reloaded():
@@ -148,10 +154,10 @@ def test_a_user_urdf_is_listed_first_and_can_be_left_and_reloaded():
         assert tuple(demo.gui.gui_robot.options) == tuple(choices)
         demo.gui.gui_robot.value = "ur5"
         frame = settle(demo)
-        assert frame.robot == "ur5" and len(demo.gui.gui_locks) == 6
+        assert frame.robot.name == "ur5" and len(demo.gui.gui_locks) == 6
         demo.gui.gui_robot.value = f"{model.name} (your URDF)"
         frame = settle(demo)
-        assert runner.model_source == (path, None) and frame.n_dof == 3
+        assert frame.robot.label == f"{model.name} (your URDF)" and len(frame.robot.joint_names) == 3
         assert tuple(demo.gui.gui_robot.options) == tuple(choices)  # no duplicate entry
     finally:
         demo.stop()
@@ -175,15 +181,15 @@ def test_control_points_dropdown_and_obstacle_controls(demo):
     demo.gui.gui_radii.value = (0.05, 0.1, 0.2)
     demo.gui.gui_alpha.value = 2.0
     frame = settle(demo)
-    obstacle = demo.runner.obstacle
+    obstacle = demo.runner.session.params.obstacle
     assert obstacle is not None and obstacle.alpha == pytest.approx(100.0)
     np.testing.assert_allclose(obstacle.radii, (0.05, 0.1, 0.2))
-    assert frame.control_point_mode == "joints" and len(frame.control_points) == 7
+    assert frame.obstacle.control_point_mode == "joints" and len(frame.obstacle.points) == 7
     assert demo.scene.obstacle.visible and demo.scene.control_points.visible
     np.testing.assert_allclose(demo.scene.obstacle_shape.scale, (0.05, 0.1, 0.2))
     demo.gui.gui_obstacle.value = False
     settle(demo)
-    assert demo.runner.obstacle is None and not demo.scene.obstacle.visible
+    assert demo.runner.session.params.obstacle is None and not demo.scene.obstacle.visible
 
 
 # ------------------------------------------------------------------ checkboxes and buttons
@@ -194,13 +200,13 @@ def test_checkboxes(demo):
     demo.gui.gui_ellipsoid.value = False
     demo.gui.gui_trails.value = False
     frame = settle(demo)
-    assert demo.runner.params.modified is False
-    assert frame.ghosts == ("pinv",) and not demo.scene._robots["dls"].root.visible
-    assert demo.runner.params.joint_mask[0] is False
+    assert demo.runner.session.params.modified is False
+    assert frame.ghosts == ("pinv",) and not demo.scene.robots["dls"].root.visible
+    assert demo.runner.session.params.joint_mask[0] is False
     assert not demo.scene.ellipsoid.visible and not demo.scene.show_trails
     demo.gui.gui_ghost_pinv.value = False
     frame = settle(demo)
-    assert frame.ghosts == () and not demo.scene._robots["pinv"].root.visible
+    assert frame.ghosts == () and not demo.scene.robots["pinv"].root.visible
 
 
 def test_play_step_reset_buttons(demo):
@@ -226,7 +232,7 @@ def test_reset_theta_and_reset_target_buttons(demo):
     demo.gui.gui_reset_theta.value = True
     demo.gui.gui_reset_target.value = True
     demo.runner.process_pending()
-    assert not np.any(demo.runner.simulation().theta)
+    assert not np.any(sim(demo).theta)
     frame = settle(demo, 0)
     np.testing.assert_allclose(frame.target_position, frame.ee_position, atol=1e-12)
     np.testing.assert_allclose(demo.scene.target.position, frame.target_position)
@@ -247,13 +253,13 @@ def test_gizmo_callbacks_queue_the_pose(demo):
         def __init__(self, position, wxyz):
             self.target = type("Target", (), {"position": np.array(position), "wxyz": np.array(wxyz)})()
 
-    demo.scene._on_target_gizmo(Event((0.2, 0.4, 0.3), (1.0, 0.0, 0.0, 0.0)))
+    demo.scene.on_target_gizmo(Event((0.2, 0.4, 0.3), (1.0, 0.0, 0.0, 0.0)))
     demo.gui.gui_obstacle.value = True
-    demo.scene._on_obstacle_gizmo(Event((0.1, 0.2, 0.3), (0.0, 1.0, 0.0, 0.0)))
+    demo.scene.on_obstacle_gizmo(Event((0.1, 0.2, 0.3), (0.0, 1.0, 0.0, 0.0)))
     frame = settle(demo)
     np.testing.assert_allclose(frame.target_position, (0.2, 0.4, 0.3))
-    np.testing.assert_allclose(demo.runner.obstacle.center, (0.1, 0.2, 0.3))
-    np.testing.assert_allclose(demo.runner.obstacle.rotation, np.diag([1.0, -1.0, -1.0]), atol=1e-12)
+    np.testing.assert_allclose(demo.runner.session.params.obstacle.center, (0.1, 0.2, 0.3))
+    np.testing.assert_allclose(demo.runner.session.params.obstacle.rotation, np.diag([1.0, -1.0, -1.0]), atol=1e-12)
 
 
 # ------------------------------------------------------------------ scene and panel
@@ -261,9 +267,9 @@ def test_scene_follows_the_frame(demo):
     demo.gui.gui_source.value = "circle"
     frame = settle(demo, 300)
     np.testing.assert_allclose(demo.scene.ee_frame.position, frame.ee_position)
-    view = demo.scene._robots["main"]
-    T = demo.runner.model.chain.forward(frame.arms["main"].q).T_world_joint
-    np.testing.assert_allclose(view._frames[-1].position, T[-1, :3, 3])
+    view = demo.scene.robots["main"]
+    T = demo.runner.session.model.chain.forward(frame.arms["main"].q).T_world_joint
+    np.testing.assert_allclose(view.frames[-1].position, T[-1, :3, 3])
     assert all(trail.visible for trail in demo.scene.trails.values())
     assert np.all(np.isfinite(demo.scene.ellipsoid.scale)) and min(demo.scene.ellipsoid.scale) > 0
 
@@ -283,7 +289,7 @@ def test_status_line_shows_method_error_and_notice(demo, monkeypatch):
     demo.gui.gui_lambda_p.value = 1e9  # typed far beyond the slider
     frame = settle(demo)
     assert "lambda_p" in demo.gui.gui_status.content
-    monkeypatch.setattr(demo.runner.simulation("dls"), "step", lambda dt: (_ for _ in ()).throw(fc.NumericalError("x")))
+    monkeypatch.setattr(sim(demo, "dls"), "step", lambda dt: (_ for _ in ()).throw(fc.NumericalError("x")))
     frame = settle(demo, 5)
     assert frame.error is not None and "**Error:**" in demo.gui.gui_status.content
     assert "Reset" in status_text(frame)
@@ -291,13 +297,13 @@ def test_status_line_shows_method_error_and_notice(demo, monkeypatch):
 
 def test_plots_have_one_series_per_running_arm(demo):
     settle(demo, 300)
-    handle = demo.gui.plots._handles["error_position"]
+    handle = demo.gui.plots.handles["error_position"]
     assert len(handle.data) == 4 and len(handle.data[0]) > 2  # t + FI, DLS, pinv
     assert all(np.all(np.isfinite(series)) for series in handle.data)
-    assert len(demo.gui.plots._handles["residual"].data) == 2  # FI only
+    assert len(demo.gui.plots.handles["residual"].data) == 2  # FI only
     demo.gui.gui_ghost_dls.value = False
     settle(demo, 50)
-    assert len(demo.gui.plots._handles["error_position"].data) == 3
+    assert len(demo.gui.plots.handles["error_position"].data) == 3
 
 
 def test_demo_threads_run_and_stop_cleanly(ur5):
@@ -307,21 +313,13 @@ def test_demo_threads_run_and_stop_cleanly(ur5):
     demo = Demo(server, runner, {"ur5": ("ur5", None)})
     demo.start()
     try:
-        deadline = time.monotonic() + 10
-        while runner.frame.t < 0.2 and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert runner.frame.t >= 0.2 and demo.running
+        assert wait_for(lambda: runner.frame.t >= 0.2) and demo.running
         demo.gui.gui_gamma.value = 5.0  # from another thread while both run
-        deadline = time.monotonic() + 5
-        while runner.params.gamma != pytest.approx(1e5) and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert runner.params.gamma == pytest.approx(1e5)
+        assert wait_for(lambda: runner.frame.params.gamma == pytest.approx(1e5))
     finally:
         demo.stop()
         server.stop()
     assert not demo.running
-    deadline = time.monotonic() + 10
-    while time.monotonic() < deadline and (set(threading.enumerate()) - before):
-        time.sleep(0.05)
+    wait_for(lambda: not (set(threading.enumerate()) - before), timeout=10)
     leftover = [t.name for t in set(threading.enumerate()) - before]
     assert leftover == []

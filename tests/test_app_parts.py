@@ -1,4 +1,4 @@
-"""The demo's small parts: history ring buffers and CSV, trajectories, diagnostics, and every GUI handler."""
+"""The demo's small parts: history ring buffers and CSV, trajectories, diagnostics, units, every GUI handler."""
 
 from __future__ import annotations
 
@@ -11,20 +11,12 @@ import pytest
 
 import fi_core as fc
 import robots
-from app import commands as cmd
-from app import diagnostics, handlers, targets
-from app.history import History, RingBuffer, run_columns
-from app.runner import ARMS, Runner
-
-
-@pytest.fixture(scope="module")
-def ur5():
-    return robots.load("ur5")
-
-
-@pytest.fixture
-def runner(ur5):
-    return Runner(ur5)
+from app.session import commands as cmd
+from app.session import diagnostics, targets
+from app.session.arms import ARMS
+from app.session.history import History, RingBuffer, run_columns
+from app.session.units import Units
+from app.view import handlers
 
 
 # ------------------------------------------------------------------ history
@@ -37,8 +29,20 @@ def test_ring_buffer_keeps_the_latest_rows_in_order():
     np.testing.assert_array_equal(buf.last()[:, 0], [7, 8, 9, 10, 11])
     np.testing.assert_array_equal(buf.last(2)[:, 1], [100.0, 110.0])
     np.testing.assert_array_equal(buf.last(every=2)[:, 0], [7, 9, 11])  # anchored on the newest row
+    view_end = buf.end
     buf.clear()
-    assert len(buf) == 0
+    assert len(buf) == 0 and buf.last(end=view_end).shape == (0, 2)  # a view never sees cleared rows
+
+
+def test_a_history_view_sees_the_rows_up_to_its_frame_only():
+    history = History(("main",), n_dof=1, capacity=100)
+    width = len(history.columns)
+    for i in range(5):
+        history.buffers["main"].append(np.full(width, float(i)))
+    view = history.view(0.01)
+    history.buffers["main"].append(np.full(width, 99.0))
+    np.testing.assert_array_equal(view.buffers["main"].last()[:, 0], [0, 1, 2, 3, 4])
+    assert view.record_period == 0.01 and view.column("q1") == 1
 
 
 def test_ring_buffer_validates():
@@ -50,8 +54,8 @@ def test_ring_buffer_validates():
 
 
 def test_history_csv_has_a_header_and_one_row_per_arm_and_instant(runner):
-    runner.advance(200)
-    text = handlers.export_csv(runner).decode()
+    frame = runner.advance(200)
+    text = frame.history.to_csv({name: arm.label for name, arm in frame.arms.items()}).decode()
     lines = text.splitlines()
     assert lines[0].startswith("#") and "SI units" in lines[0]
     rows = list(csv.reader(io.StringIO("\n".join(lines[1:]))))
@@ -62,7 +66,7 @@ def test_history_csv_has_a_header_and_one_row_per_arm_and_instant(runner):
     assert per_arm["main"][0][1] == "FI composite (eq. 18)" and per_arm["pinv"][0][1] == "pinv"
     values = np.array([[float(x) for x in r[2:]] for r in per_arm["main"]])
     assert np.all(np.isfinite(values))
-    np.testing.assert_allclose(values[:, 0], np.arange(20) * 0.01, atol=1e-9)
+    np.testing.assert_allclose(np.diff(values[:, 0]), 0.01, atol=1e-9)  # one row every 10 ms, increasing
 
 
 def test_history_columns_and_clear():
@@ -143,21 +147,7 @@ def test_retimed_scales_velocity_and_keeps_phase():
 
 
 # ------------------------------------------------------------------ diagnostics
-@pytest.mark.parametrize("method", fc.METHODS)
-@pytest.mark.parametrize("task", ["position", "pose"])
-def test_commanded_velocity_is_what_the_step_applied_without_a_limit(ur5, method, task):
-    rng = np.random.default_rng(2)
-    params = fc.SimulationParams(method=method, task=task, lambda_o=3.0)
-    q0 = ur5.q_default + rng.normal(scale=0.2, size=6)
-    ref = fc.Circle(ur5.fk(q0)[:3, 3] + 0.05, 0.1, 3.0)
-    sim = fc.Simulation(ur5.chain, params, ref, q0=q0, ee_link=ur5.ee_link)
-    for _ in range(30):
-        snap = sim.step(1e-3)
-    u = diagnostics.commanded_velocity(snap, params, ref.sample(snap.t))
-    np.testing.assert_allclose(u, snap.q_dot, rtol=1e-9, atol=1e-12)
-
-
-def test_commanded_velocity_sees_through_the_speed_limit_and_the_obstacle_row(ur5):
+def test_commanded_speed_sees_through_the_speed_limit_and_the_obstacle_row(ur5):
     obstacle = fc.Obstacle(ur5.fk(ur5.q_default)[:3, 3] + 0.05, np.full(3, 0.1), np.eye(3), 5.0)
     free = fc.SimulationParams(method="pinv", obstacle=obstacle)
     limited = free.replace(joint_speed_limit=1e-3)
@@ -167,144 +157,119 @@ def test_commanded_velocity_sees_through_the_speed_limit_and_the_obstacle_row(ur
         sim = fc.Simulation(ur5.chain, params, ref, q0=ur5.q_default, ee_link=ur5.ee_link)
         snaps[name] = (sim.step(1e-3), params)
     snap, params = snaps["limited"]
-    d = diagnostics.compute(snap, params, ref.sample(0.0))
+    d = diagnostics.compute(snap, params)
     assert d.speed_applied <= 1e-3 * math.sqrt(6) + 1e-12
     assert d.speed_commanded == pytest.approx(float(np.linalg.norm(snaps["free"][0].q_dot)))
+    assert d.speed_commanded > 100 * d.speed_applied
     assert d.f > 0 and d.residual == 0.0
 
 
-def test_near_singular_message_names_the_value_and_the_threshold(ur5):
+def test_diagnostics_of_a_centimetre_run_are_in_metres(ur5):
+    rng = np.random.default_rng(3)
+    q0 = ur5.q_default + rng.normal(scale=0.2, size=6)
+    target = ur5.fk(q0)[:3, 3] + 0.05
+    runs = {}
+    for units in (Units("m"), Units("cm")):
+        chain = ur5.chain if units.s == 1.0 else ur5.chain.scaled(100.0)
+        params = fc.SimulationParams(task="position", gamma=1e4 * units.s**2, dls_w0=1e-3 / units.s**3)
+        sim = fc.Simulation(chain, params, fc.StaticPose(units.from_si(target)), q0=q0, ee_link=ur5.ee_link)
+        runs[units.name] = diagnostics.compute(sim.step(1e-3), params, units)
+    m, cm = runs["m"], runs["cm"]
+    assert cm.error_position == pytest.approx(m.error_position, rel=1e-9)
+    assert cm.manipulability == pytest.approx(m.manipulability, rel=1e-9)
+    assert cm.speed_commanded == pytest.approx(m.speed_commanded, rel=1e-6)
+
+
+def test_near_singular_message_names_the_value_the_threshold_and_the_unit(ur5):
     params = fc.SimulationParams(task="pose")
     sim = fc.Simulation(ur5.chain, params, q0=ur5.presets["wrist singular"], ee_link=ur5.ee_link)
-    snap = sim.step(1e-3)
-    d = diagnostics.compute(snap, params, sim.reference.sample(0.0))
+    d = diagnostics.compute(sim.step(1e-3), params)
     msg = diagnostics.near_singular_message(d, params)
-    assert msg is not None and "w =" in msg and "w0 = 1.0e-03" in msg
+    assert msg is not None and "w =" in msg and "w0 = 1.0e-03 m³" in msg
     sim = fc.Simulation(ur5.chain, params, q0=ur5.q_default, ee_link=ur5.ee_link)
-    snap = sim.step(1e-3)
-    assert diagnostics.near_singular_message(diagnostics.compute(snap, params, sim.reference.sample(0)), params) is None
+    assert diagnostics.near_singular_message(diagnostics.compute(sim.step(1e-3), params), params) is None
 
 
-# ------------------------------------------------------------------ handlers: value -> command -> simulation
+def test_units_convert_gains_both_ways():
+    cm = Units("cm")
+    si = fc.SimulationParams(task="pose", gamma=2.5e5, dls_delta=0.03, dls_w0=1e-3, lambda_p=7.0)
+    inside = si.replace(**cm.changes_from_si(si, {"gamma": 2.5e5, "dls_delta": 0.03, "dls_w0": 1e-3}))
+    assert inside.gamma == pytest.approx(25.0) and inside.dls_delta == pytest.approx(300.0)
+    assert inside.dls_w0 == pytest.approx(1e3) and inside.lambda_p == 7.0
+    back = cm.params_to_si(inside)
+    for name in ("gamma", "dls_delta", "dls_w0", "lambda_p"):
+        assert getattr(back, name) == pytest.approx(getattr(si, name), rel=1e-12)
+    np.testing.assert_allclose(cm.to_si(cm.from_si([1.0, 2.0, 3.0])), [1.0, 2.0, 3.0])
+    with pytest.raises(fc.InvalidParameterError, match=r"units.*'m', 'cm'"):
+        Units("mm")
+
+
+# ------------------------------------------------------------------ handlers: value -> command
 @pytest.mark.parametrize(
-    ("handler", "value", "field", "expected"),
+    ("handler", "value", "expected"),
     [
-        (handlers.on_gamma_exponent, 5.5, "gamma", 10**5.5),
-        (handlers.on_lambda_p, 20.0, "lambda_p", 20.0),
-        (handlers.on_lambda_o, 0.5, "lambda_o", 0.5),
-        (handlers.on_dls_delta, 0.12, "dls_delta", 0.12),
-        (handlers.on_dls_w0_exponent, -4.0, "dls_w0", 1e-4),
-        (handlers.on_task, "position only", "task", "position"),
-        (handlers.on_task, "full pose", "task", "pose"),
-        (handlers.on_modified, False, "modified", False),
-        (handlers.on_speed_limit, 3.0, "joint_speed_limit", 3.0),
+        (handlers.gamma_exponent, 5.5, cmd.UpdateParams.of(gamma=10**5.5)),
+        (handlers.lambda_p, 20.0, cmd.UpdateParams.of(lambda_p=20.0)),
+        (handlers.lambda_o, "0.5", cmd.UpdateParams.of(lambda_o=0.5)),
+        (handlers.dls_delta, 0.12, cmd.UpdateParams.of(dls_delta=0.12)),
+        (handlers.dls_w0_exponent, -4, cmd.UpdateParams.of(dls_w0=1e-4)),
+        (handlers.task, "position only", cmd.UpdateParams.of(task="position")),
+        (handlers.task, "full pose", cmd.UpdateParams.of(task="pose")),
+        (handlers.modified, False, cmd.UpdateParams.of(modified=False)),
+        (handlers.speed_limit, 3.0, cmd.SetSpeedLimit(3.0)),
+        (handlers.time_scale, 0.5, cmd.SetTimeScale(0.5)),
+        (handlers.trajectory_speed, 2.0, cmd.SetTrajectorySpeed(2.0)),
+        (handlers.target_source, "circle", cmd.SetTargetSource("circle")),
+        (handlers.robot, "puma560", cmd.SwitchRobot("puma560")),
+        (handlers.preset, "elbow singular", cmd.ApplyPreset("elbow singular")),
+        (handlers.obstacle_enabled, True, cmd.UpdateObstacle(enabled=True)),
+        (handlers.obstacle_alpha_exponent, 1.0, cmd.UpdateObstacle(alpha=10.0)),
+        (handlers.obstacle_radii, (0.1, 0.2, 0.3), cmd.UpdateObstacle(radii=(0.1, 0.2, 0.3))),
+        (handlers.control_points, "points along links", cmd.UpdateObstacle(control_points="links")),
+        (handlers.play_pause, True, cmd.SetPlaying(False)),
     ],
 )
-def test_parameter_handlers(runner, handler, value, field, expected):
-    command = handler(runner, value)
-    assert isinstance(command, (cmd.UpdateParams, cmd.SetSpeedLimit))
-    runner.process_pending()
-    for arm in ARMS:
-        assert getattr(runner.simulation(arm).params, field) == pytest.approx(expected)
+def test_handlers_turn_a_value_into_a_command(handler, value, expected):
+    assert handler(value) == expected
+
+
+def test_button_and_gizmo_handlers():
+    assert handlers.reset() == cmd.Reset() and handlers.step() == cmd.StepOnce(1)
+    assert handlers.reset_theta() == cmd.ResetTheta() and handlers.reset_pose() == cmd.ApplyPreset("default")
+    assert handlers.reset_target() == cmd.ResetTargetToEndEffector()
+    assert handlers.ghost("dls", False) == cmd.SetGhost("dls", False)
+    assert handlers.joint_lock(2, True) == cmd.SetJointLock(2, True)
+    c = handlers.target_moved(np.array([0.3, 0.2, 0.4]), np.array([0.0, 1.0, 0.0, 0.0]))
+    assert c == cmd.SetTarget((0.3, 0.2, 0.4), (0.0, 1.0, 0.0, 0.0))
+    c = handlers.obstacle_moved([0.1, 0.1, 0.3], [0.0, 0.0, 0.0, 1.0])
+    assert c == cmd.SetObstaclePose((0.1, 0.1, 0.3), (0.0, 0.0, 0.0, 1.0))
 
 
 @pytest.mark.parametrize(("label", "method", "law"), [(k, *v) for k, v in handlers.METHOD_CHOICES.items()])
 def test_method_handler_maps_every_label(runner, label, method, law):
-    handlers.on_method(runner, label)
+    runner.submit(handlers.method(label))
     runner.process_pending()
-    assert runner.simulation().params.method == method
+    assert runner.session.params.method == method
     if method == "fi":
-        assert runner.simulation().params.law == law
+        assert runner.session.params.law == law
     assert handlers.method_choice(method, law) == label
 
 
-def test_log_handlers_never_raise_on_garbage(runner):
-    before = runner.params
-    for value in (1e9, float("nan"), "abc", None):
-        handlers.on_gamma_exponent(runner, value)
-        handlers.on_dls_w0_exponent(runner, value)
-        handlers.on_obstacle_alpha_exponent(runner, value)
-        handlers.on_lambda_p(runner, value)
-    handlers.on_obstacle_radii(runner, (0.1, 0.2))
-    handlers.on_target_moved(runner, "xyz", (1, 0, 0, 0))
-    runner.advance(3)
-    assert runner.params == before and runner.notice.startswith("rejected") and runner.frame.error is None
-
-
-def test_gizmo_handlers(runner):
-    handlers.on_target_moved(runner, np.array([0.3, 0.2, 0.4]), np.array([0.0, 1.0, 0.0, 0.0]))
-    handlers.on_obstacle_moved(runner, np.array([0.1, 0.1, 0.3]), np.array([0.0, 0.0, 0.0, 1.0]))
-    runner.process_pending()
-    np.testing.assert_allclose(runner.frame.target_position, (0.3, 0.2, 0.4))
-    np.testing.assert_allclose(runner.frame.target_wxyz, (0.0, 1.0, 0.0, 0.0))
-    np.testing.assert_allclose(runner.frame.obstacle_center, (0.1, 0.1, 0.3))
-    np.testing.assert_allclose(runner.frame.obstacle_wxyz, (0.0, 0.0, 0.0, 1.0))
-
-
-def test_target_handlers(runner):
-    handlers.on_target_source(runner, "circle")
-    handlers.on_trajectory_speed(runner, 2.0)
-    runner.advance(100)
-    assert runner.target_source == "circle" and runner.frame.trajectory_speed == 2.0
-    handlers.on_reset_target(runner)
-    frame = runner.advance(1)
-    assert frame.target_source == "drag"
-
-
-def test_obstacle_handlers(runner):
-    handlers.on_obstacle_enabled(runner, True)
-    handlers.on_obstacle_alpha_exponent(runner, 1.0)
-    handlers.on_obstacle_radii(runner, (0.1, 0.2, 0.3))
-    handlers.on_control_points(runner, "points along links")
-    runner.process_pending()
-    obstacle = runner.simulation("dls").params.obstacle
-    assert obstacle.alpha == pytest.approx(10.0)
-    np.testing.assert_allclose(obstacle.radii, (0.1, 0.2, 0.3))
-    assert runner.frame.control_point_mode == "links" and len(runner.simulation().control_points.links) > 7
-    handlers.on_obstacle_enabled(runner, False)
-    runner.process_pending()
-    assert runner.simulation().params.obstacle is None
-
-
-def test_robot_and_joint_handlers(runner, ur5):
-    handlers.on_joint_lock(runner, 2, True)
-    handlers.on_preset(runner, "elbow singular")
-    runner.process_pending()
-    assert runner.params.joint_mask == (True, True, False, True, True, True)
-    np.testing.assert_allclose(runner.simulation().q, ur5.presets["elbow singular"])
-    handlers.on_reset_pose(runner)
-    runner.process_pending()
-    np.testing.assert_allclose(runner.simulation().q, ur5.q_default)
-    handlers.on_robot(runner, "puma560")
-    runner.process_pending()
-    assert runner.model.name == "puma560"
-
-
-def test_simulation_handlers(runner):
-    handlers.on_play_pause(runner)
-    assert not runner.advance(10).playing
-    handlers.on_step(runner)
-    assert runner.advance(0).t == pytest.approx(runner.dt)
-    handlers.on_play_pause(runner)
-    handlers.on_time_scale(runner, 0.5)
-    frame = runner.advance(10)
-    assert frame.playing and frame.time_scale == 0.5
-    handlers.on_ghost(runner, "dls", False)
-    assert runner.advance(1).ghosts == ("pinv",)
-    runner.advance(30)
-    handlers.on_reset_theta(runner)
-    runner.process_pending()
-    assert not np.any(runner.simulation().theta)
-    handlers.on_reset(runner)
-    assert runner.advance(0).t == 0.0
-
-
-def test_display_handlers_set_the_scene_flags():
-    class FakeScene:
-        show_ellipsoid = True
-        show_trails = True
-
-    scene = FakeScene()
-    handlers.on_show_ellipsoid(scene, False)
-    handlers.on_show_trails(scene, 0)
-    assert scene.show_ellipsoid is False and scene.show_trails is False
+def test_garbage_from_a_browser_becomes_a_rejected_command_never_an_exception(runner):
+    before = runner.session.params
+    for value in (1e9, float("nan"), "abc", None, [1, 2]):
+        for handler in (handlers.gamma_exponent, handlers.dls_w0_exponent, handlers.lambda_p, handlers.modified):
+            runner.submit(handler(value))
+        runner.submit(handlers.obstacle_alpha_exponent(value))
+        runner.submit(handlers.ghost("dls", value))
+        runner.submit(handlers.joint_lock(0, value))
+    runner.submit(handlers.obstacle_radii((0.1, 0.2)))
+    runner.submit(handlers.target_moved("xyz", (1, 0, 0, 0)))
+    runner.submit(handlers.target_moved([0.3], (1, 0, 0, 0)))  # one element: refused before it is stored
+    frame = runner.advance(3)
+    after = runner.session.params
+    for name in ("gamma", "dls_w0", "lambda_p", "modified"):
+        assert getattr(after, name) == getattr(before, name), name
+    assert runner.session.params.joint_mask is None and frame.ghosts == ("dls", "pinv")
+    assert frame.notice.startswith("rejected") and frame.error is None
+    assert frame.target_position.shape == (3,) and np.all(np.isfinite(frame.target_position))

@@ -1,8 +1,10 @@
 """Bounded time series of the run: ring buffers for the live plots, the trails and the CSV export.
 
 Everything is preallocated, so memory stays flat however long the demo runs. The simulation thread
-appends; the render thread and the CSV export read copies. A lock per buffer makes each append and each
-read atomic (a row is never seen half written).
+appends; the view reads through a :class:`HistoryView` that a published frame carries: it sees exactly the
+rows recorded up to that frame (never a later one, never one of another robot, whose history is another
+object), as copies. A lock per buffer makes each append and each read atomic (a row is never seen half
+written). Times in a history always increase (``app.session.recorder`` keeps the clock running).
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import io
 import threading
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -33,7 +36,8 @@ class RingBuffer:
         # buffer fills (np.zeros alone maps pages lazily, which looks like a leak for the first minutes).
         self._data = np.empty((int(capacity), len(self.columns)))
         self._data.fill(0.0)
-        self._count = 0  # rows ever appended since the last clear
+        self._total = 0  # rows ever appended
+        self._start = 0  # the value of _total at the last clear
         self._lock = threading.Lock()
 
     @property
@@ -41,7 +45,12 @@ class RingBuffer:
         return self._data.shape[0]
 
     def __len__(self) -> int:
-        return min(self._count, self.capacity)
+        return min(self._total - self._start, self.capacity)
+
+    @property
+    def end(self) -> int:
+        """Rows ever appended (the index one past the newest row)."""
+        return self._total
 
     def column(self, name: str) -> int:
         """Index of a column; raises naming the valid columns."""
@@ -53,23 +62,28 @@ class RingBuffer:
     def append(self, row: np.ndarray) -> None:
         """Append one row of ``len(columns)`` floats."""
         with self._lock:
-            self._data[self._count % self.capacity] = row
-            self._count += 1
+            self._data[self._total % self.capacity] = row
+            self._total += 1
 
     def clear(self) -> None:
         with self._lock:
-            self._count = 0
+            self._start = self._total
 
-    def last(self, rows: int | None = None, every: int = 1) -> np.ndarray:
+    def last(self, rows: int | None = None, every: int = 1, end: int | None = None) -> np.ndarray:
         """(k, width) copy of the latest ``rows`` rows (all by default), oldest first, keeping every ``every``-th.
 
-        The decimation is anchored on the newest row, so the most recent sample is always included.
+        Args:
+            rows: Rows wanted (at most what is kept).
+            every: Decimation, anchored on the newest row so that the most recent sample is included.
+            end: Read as if the buffer ended there (a :class:`BufferView`'s end); rows overwritten or
+                cleared since are left out.
         """
         with self._lock:
-            n = len(self)
+            stop = self._total if end is None else min(int(end), self._total)
+            first = max(self._start, self._total - self.capacity)
+            n = max(0, stop - first)
             k = n if rows is None else max(0, min(int(rows), n))
-            end = self._count
-            idx = np.arange(end - k, end) % self.capacity
+            idx = np.arange(stop - k, stop) % self.capacity
             out = self._data[idx]
         if every > 1 and len(out):
             out = out[::-1][::every][::-1]
@@ -94,25 +108,35 @@ def run_columns(n_dof: int) -> tuple[str, ...]:
     )  # fmt: skip
 
 
-class History:
-    """Per simulated arm ("main", "dls", "pinv"), a ring buffer of :func:`run_columns` rows.
+@dataclass(frozen=True)
+class BufferView:
+    """One arm's rows as they were when a frame was published."""
 
-    Args:
-        names: The arms recorded.
-        n_dof: Joints of the robot.
-        capacity: Rows kept per arm.
-    """
+    buffer: RingBuffer
+    end: int
 
-    def __init__(self, names: Sequence[str], n_dof: int, capacity: int) -> None:
-        self.columns = run_columns(n_dof)
-        self.buffers: dict[str, RingBuffer] = {name: RingBuffer(self.columns, capacity) for name in names}
+    def last(self, rows: int | None = None, every: int = 1) -> np.ndarray:
+        """Like :meth:`RingBuffer.last`, up to this view's end."""
+        return self.buffer.last(rows, every, end=self.end)
 
-    def clear(self) -> None:
-        for buf in self.buffers.values():
-            buf.clear()
+    def column(self, name: str) -> int:
+        return self.buffer.column(name)
+
+
+@dataclass(frozen=True)
+class HistoryView:
+    """The history of every running arm as it was when a frame was published (what the plots draw)."""
+
+    columns: tuple[str, ...]
+    buffers: dict[str, BufferView]
+    record_period: float
+    """Simulated seconds between two rows."""
+
+    def column(self, name: str) -> int:
+        return self.columns.index(name)
 
     def to_csv(self, labels: dict[str, str] | None = None) -> bytes:
-        """The whole recorded run as CSV (long format: one row per arm and instant; first column ``arm``).
+        """The recorded run as CSV (long format: one row per arm and instant; first column ``arm``).
 
         Args:
             labels: Optional text per arm name (e.g. ``{"main": "fi/composite"}``) for the ``method`` column.
@@ -130,3 +154,27 @@ class History:
             for row in rows:
                 out.write(f"{name},{label}," + ",".join(f"{x:.9g}" for x in row) + "\n")
         return out.getvalue().encode()
+
+
+class History:
+    """Per simulated arm ("main", "dls", "pinv"), a ring buffer of :func:`run_columns` rows.
+
+    Args:
+        names: The arms recorded.
+        n_dof: Joints of the robot.
+        capacity: Rows kept per arm.
+    """
+
+    def __init__(self, names: Sequence[str], n_dof: int, capacity: int) -> None:
+        self.columns = run_columns(n_dof)
+        self.buffers: dict[str, RingBuffer] = {name: RingBuffer(self.columns, capacity) for name in names}
+
+    def clear(self) -> None:
+        for buf in self.buffers.values():
+            buf.clear()
+
+    def view(self, record_period: float) -> HistoryView:
+        """An immutable view of the rows recorded so far."""
+        return HistoryView(
+            self.columns, {name: BufferView(buf, buf.end) for name, buf in self.buffers.items()}, record_period
+        )

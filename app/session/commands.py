@@ -1,13 +1,15 @@
 """Commands: what a GUI control or a gizmo asks the simulation thread to do.
 
-Each command is a small frozen dataclass. GUI handlers build them (``app.handlers``) and queue them on the
-:class:`app.runner.Runner`, which applies them between two simulation steps, in order. Commands are
-*values*: they carry plain Python numbers and tuples, never references to live state, so a queued command
-means the same thing whenever it is applied.
+Each command is a small frozen dataclass. The view's handlers (``app.view.handlers``) build them and queue
+them on the :class:`app.session.runner.Runner`, which applies them to the
+:class:`app.session.session.Session` between two simulation steps, in order. Commands are *values*: they
+carry plain Python numbers, strings and tuples, never references to live state, so a queued command means
+the same thing whenever it is applied. Lengths are in metres and gains in SI whatever units the session
+runs in (Case III runs in centimetres; the session converts).
 
 Commands marked ``COALESCE`` replace each other: of a flood of gizmo drags only the latest is applied.
-Every command is idempotent (applying it twice is applying it once), so a GUI that echoes a value back
-(viser runs ``on_update`` when Python sets a value) cannot loop.
+Every command is idempotent (applying it twice is applying it once). The panel never turns a value it set
+itself into a command (see ``app.view.panel``).
 """
 
 from __future__ import annotations
@@ -129,10 +131,13 @@ class ApplyPreset:
 
 @dataclass(frozen=True)
 class SwitchRobot:
-    """Load another robot (a bundled name or a URDF path) and restart on it."""
+    """Load another robot and restart on it, in the background (the current one keeps running meanwhile).
 
-    name: str
-    ee_link: str | None = None
+    ``label`` is one of the Robot dropdown's labels, i.e. a robot known at start-up (a bundled name or a
+    URDF given on the command line): never a path from a browser.
+    """
+
+    label: str
 
 
 @dataclass(frozen=True)
@@ -144,6 +149,8 @@ class LoadCase:
 
 @dataclass(frozen=True)
 class SetPlaying:
+    """Play (True) or pause (False)."""
+
     playing: bool
 
 

@@ -1,60 +1,40 @@
-"""The demo's state machine (app.runner) driven by commands, synchronously and on its real thread.
+"""The demo's session (app.session) driven by commands through the runner, synchronously and on its thread.
 
-No viser here: these tests queue commands as the GUI handlers would and assert on the simulations.
+No viser here: these tests queue commands as the view's handlers would and assert on the simulations.
 """
 
 from __future__ import annotations
 
 import threading
-import time
 
 import numpy as np
 import pytest
+from conftest import wait_for
 
 import fi_core as fc
-import robots
-from app import commands as cmd
-from app import targets
-from app.runner import ARMS, DEFAULT_SPEED_LIMIT, Runner, load_cases, method_label
+from app.paper import cases
+from app.session import commands as cmd
+from app.session import targets
+from app.session.arms import ARMS, method_label
+from app.session.runner import Runner
+from app.session.session import DEFAULT_SPEED_LIMIT
 
 
-@pytest.fixture(scope="module")
-def ur5():
-    return robots.load("ur5")
-
-
-@pytest.fixture(scope="module")
-def planar():
-    return robots.load("planar_3r")
-
-
-@pytest.fixture
-def runner(ur5):
-    r = Runner(ur5)
-    yield r
-    r.stop()
-
-
-def wait_for(predicate, timeout=10.0):
-    """Poll ``predicate`` until true or ``timeout`` s (bounded waits for the threaded tests)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.01)
-    return predicate()
+def sim(runner, arm="main"):
+    """The fi_core.Simulation of an arm (the runner's thread is stopped in these tests)."""
+    return runner.session.arms.sims[arm]
 
 
 def qdot_columns(runner, arm, rows):
     """(rows, n) joint velocities recorded for an arm."""
-    buf = runner.history.buffers[arm]
+    buf = runner.session.recorder.history.buffers[arm]
     first = buf.column("qdot1")
-    return buf.last(rows)[:, first : first + runner.model.chain.n_dof]
+    return buf.last(rows)[:, first : first + runner.session.chain.n_dof]
 
 
 def finite_frame(frame) -> bool:
     arrays = [a.q for a in frame.arms.values()]
-    arrays += [frame.ee_position, frame.target_position, frame.target_wxyz, frame.control_points]
+    arrays += [frame.ee_position, frame.target_position, frame.target_wxyz, frame.obstacle.points]
     return all(np.all(np.isfinite(a)) for a in arrays)
 
 
@@ -68,14 +48,14 @@ def test_initial_frame_has_every_arm_at_home_with_the_target_on_the_end_effector
     assert frame.target_source == "drag" and frame.playing and frame.error is None
     assert frame.params.joint_speed_limit == DEFAULT_SPEED_LIMIT
     assert frame.params.task == "pose"  # a spatial arm starts on the full pose
-    assert frame.robot == "ur5" and frame.n_dof == 6
+    assert frame.robot.name == "ur5" and len(frame.robot.joint_names) == 6
 
 
 def test_advance_steps_every_arm_by_dt(runner):
     frame = runner.advance(25)
     assert frame.t == pytest.approx(25 * runner.dt)
     for name in ARMS:
-        assert runner.simulation(name).t == pytest.approx(25 * runner.dt)
+        assert sim(runner, name).t == pytest.approx(25 * runner.dt)
 
 
 def test_constructor_rejects_bad_dt_and_ghost(ur5):
@@ -107,18 +87,19 @@ def test_a_flood_of_gizmo_drags_is_coalesced_to_the_latest(runner):
     assert len(runner._queue) == 3  # one drag of each kind, plus the slider
     runner.process_pending()
     np.testing.assert_allclose(runner.frame.target_position, points[-1])
-    np.testing.assert_allclose(runner.frame.obstacle_center, points[-1])
-    assert runner.params.lambda_p == 7.0
+    np.testing.assert_allclose(runner.frame.obstacle.center, points[-1])
+    assert runner.session.params.lambda_p == 7.0
 
 
 def test_reset_target_puts_it_on_the_end_effector(runner):
     runner.submit(cmd.SetTarget((0.3, 0.3, 0.3), (1.0, 0.0, 0.0, 0.0)))
     runner.advance(200)
+    version = runner.frame.target_version
     runner.submit(cmd.ResetTargetToEndEffector())
-    frame = runner.advance(1)
-    version = frame.target_version
-    np.testing.assert_allclose(frame.target_position, frame.ee_position, atol=1e-3)
-    assert version > 0
+    frame = runner.process_pending()
+    # Exactly on the end-effector, and a new version: the view moves the gizmo there.
+    np.testing.assert_allclose(frame.target_position, frame.ee_position, rtol=0, atol=1e-12)
+    assert frame.target_version == version + 1
 
 
 @pytest.mark.parametrize("name", targets.TRAJECTORIES)
@@ -127,8 +108,9 @@ def test_trajectories_start_at_the_current_target_and_move(runner, name):
     runner.submit(cmd.SetTargetSource(name))
     frame = runner.advance(1)
     assert frame.target_source == name
+    # The trajectory starts exactly at the target (at the time it was chosen, one step ago).
     np.testing.assert_allclose(
-        runner.simulation().reference.sample(runner.simulation().t - runner.dt).position, before, atol=1e-2
+        sim(runner).reference.sample(sim(runner).t - runner.dt).position, before, rtol=0, atol=1e-12
     )
     later = runner.advance(2000)
     assert np.linalg.norm(later.target_position - before) > 0.05
@@ -138,23 +120,23 @@ def test_trajectories_start_at_the_current_target_and_move(runner, name):
 def test_trajectory_speed_keeps_the_phase_continuous(runner):
     runner.submit(cmd.SetTargetSource("circle"))
     runner.advance(1500)
-    sim = runner.simulation()
-    before = sim.reference.sample(sim.t).position
+    main = sim(runner)
+    before = main.reference.sample(main.t).position
     runner.submit(cmd.SetTrajectorySpeed(3.0))
     runner.process_pending()
-    after = sim.reference.sample(sim.t)
+    after = main.reference.sample(main.t)
     np.testing.assert_allclose(after.position, before, atol=1e-12)
     assert runner.frame.trajectory_speed == 3.0
     runner.submit(cmd.SetTrajectorySpeed(0.0))
     runner.process_pending()
-    assert "trajectory speed" in runner.notice and runner.frame.trajectory_speed == 3.0
+    assert "trajectory speed" in runner.session.notice and runner.frame.trajectory_speed == 3.0
 
 
 def test_unknown_target_source_is_rejected_with_the_valid_names(runner):
     runner.submit(cmd.SetTargetSource("spiral"))
     runner.process_pending()
-    assert "spiral" in runner.notice and "circle" in runner.notice and "drag" in runner.notice
-    assert runner.target_source == "drag"
+    assert "spiral" in runner.session.notice and "circle" in runner.session.notice and "drag" in runner.session.notice
+    assert runner.session.target.name == "drag"
 
 
 def test_dragging_during_a_trajectory_switches_back_to_drag(runner):
@@ -176,17 +158,17 @@ def test_parameter_updates_reach_every_arm(runner, field, value):
     runner.submit(cmd.UpdateParams.of(**{field: value}))
     runner.advance(2)
     for name in ARMS:
-        assert getattr(runner.simulation(name).params, field) == value, name
-    assert runner.simulation("dls").params.method == "dls"
-    assert runner.simulation("pinv").params.method == "pinv"
+        assert getattr(sim(runner, name).params, field) == value, name
+    assert sim(runner, "dls").params.method == "dls"
+    assert sim(runner, "pinv").params.method == "pinv"
 
 
 def test_method_changes_only_the_main_arm(runner):
     runner.submit(cmd.UpdateParams.of(method="transpose"))
     frame = runner.advance(2)
-    assert runner.simulation().params.method == "transpose"
+    assert sim(runner).params.method == "transpose"
     assert frame.arms["main"].label == "transpose"
-    assert runner.simulation("pinv").params.method == "pinv"
+    assert sim(runner, "pinv").params.method == "pinv"
 
 
 @pytest.mark.parametrize(
@@ -195,18 +177,18 @@ def test_method_changes_only_the_main_arm(runner):
      ({"method": "magic"}, "method"), ({"joint_mask": (True,)}, "joint_mask"), ({"obstacle": None}, "obstacle")],
 )  # fmt: skip
 def test_bad_parameter_values_are_rejected_and_the_run_continues(runner, changes, match):
-    before = runner.params
+    before = runner.session.params
     runner.submit(cmd.UpdateParams.of(**changes))
     frame = runner.advance(5)
     assert match in frame.notice and frame.notice.startswith("rejected")
-    assert runner.params == before
+    assert runner.session.params == before
     assert frame.playing and frame.error is None and frame.t > 0
 
 
 def test_unknown_command_is_reported(runner):
     runner.submit(object())
     runner.process_pending()
-    assert runner.notice.startswith("unknown command")
+    assert runner.session.notice.startswith("unknown command")
 
 
 def test_speed_limit_bounds_every_arm_and_is_validated(runner):
@@ -214,45 +196,45 @@ def test_speed_limit_bounds_every_arm_and_is_validated(runner):
     runner.submit(cmd.SetTarget((0.1, 0.6, 0.9), (0.0, 1.0, 0.0, 0.0)))
     frame = runner.advance(300)
     for name in ARMS:
-        assert runner.simulation(name).params.joint_speed_limit == 0.5
+        assert sim(runner, name).params.joint_speed_limit == 0.5
         assert np.max(np.abs(qdot_columns(runner, name, 1))) <= 0.5 + 1e-9
     assert frame.arms["main"].diagnostics.speed_commanded >= frame.arms["main"].diagnostics.speed_applied
     runner.submit(cmd.SetSpeedLimit(-1.0))
     runner.process_pending()
-    assert "joint speed limit" in runner.notice
+    assert "joint speed limit" in runner.session.notice
 
 
 # ------------------------------------------------------------------ joints and presets
 def test_locked_joint_does_not_move(runner):
     runner.submit(cmd.SetJointLock(0, True))
     runner.submit(cmd.SetTarget((0.3, 0.4, 0.4), (1.0, 0.0, 0.0, 0.0)))
-    q_before = runner.simulation().q
+    q_before = sim(runner).q
     runner.advance(500)
     for name in ARMS:
-        sim = runner.simulation(name)
-        assert sim.params.joint_mask == (False, True, True, True, True, True)
-        assert sim.q[0] == q_before[0]
-    assert np.any(runner.simulation().q[1:] != q_before[1:])
+        arm = sim(runner, name)
+        assert arm.params.joint_mask == (False, True, True, True, True, True)
+        assert arm.q[0] == q_before[0]
+    assert np.any(sim(runner).q[1:] != q_before[1:])
     runner.submit(cmd.SetJointLock(0, False))
     runner.process_pending()
-    assert runner.params.joint_mask == (True,) * 6
+    assert runner.session.params.joint_mask is None  # every joint active again
 
 
 def test_bad_joint_index_is_rejected(runner):
     runner.submit(cmd.SetJointLock(6, True))
     runner.process_pending()
-    assert "joint index" in runner.notice and "[0, 5]" in runner.notice
+    assert "joint index" in runner.session.notice and "[0, 5]" in runner.session.notice
 
 
 def test_every_joint_locked_keeps_the_arm_still_and_finite(runner):
     for i in range(6):
         runner.submit(cmd.SetJointLock(i, True))
     runner.submit(cmd.SetTarget((5.0, 5.0, 5.0), (1.0, 0.0, 0.0, 0.0)))
-    q0 = runner.simulation().q
+    q0 = sim(runner).q
     frame = runner.advance(300)
     assert frame.error is None and finite_frame(frame)
     for name in ARMS:
-        np.testing.assert_array_equal(runner.simulation(name).q, q0)
+        np.testing.assert_array_equal(sim(runner, name).q, q0)
 
 
 @pytest.mark.parametrize("preset", ["shoulder singular", "elbow singular", "wrist singular"])
@@ -264,13 +246,13 @@ def test_singular_presets_teleport_every_arm_and_warn(runner, ur5, preset):
     np.testing.assert_allclose(frame.target_position, frame.ee_position, atol=1e-9)
     # At a singular pose of the 6 x 6 pose Jacobian, w = 0 < w0: the status line says so, with the value.
     assert frame.warning is not None and "w0" in frame.warning
-    assert frame.arms["main"].diagnostics.manipulability < runner.params.dls_w0
+    assert frame.arms["main"].diagnostics.manipulability < runner.session.params.dls_w0
 
 
 def test_unknown_preset_lists_the_valid_ones(runner):
     runner.submit(cmd.ApplyPreset("upside down"))
     runner.process_pending()
-    assert "upside down" in runner.notice and "wrist singular" in runner.notice
+    assert "upside down" in runner.session.notice and "wrist singular" in runner.session.notice
 
 
 # ------------------------------------------------------------------ bad inputs never hurt the thread
@@ -280,7 +262,7 @@ def test_target_far_out_of_reach_keeps_every_arm_bounded(runner, method):
     runner.submit(cmd.SetTarget((40.0, -30.0, 25.0), (0.0, 0.0, 1.0, 0.0)))
     frame = runner.advance(2000)
     assert frame.error is None and finite_frame(frame)
-    limit = runner.params.joint_speed_limit
+    limit = runner.session.params.joint_speed_limit
     for name in ARMS:
         qdot = qdot_columns(runner, name, 50)
         assert np.max(np.abs(qdot)) <= limit * (1 + 1e-9), name
@@ -289,7 +271,7 @@ def test_target_far_out_of_reach_keeps_every_arm_bounded(runner, method):
 
 
 def test_gamma_and_alpha_at_the_sliders_maximum_stay_finite(runner):
-    from app.gui import ALPHA_EXPONENT_RANGE, GAMMA_EXPONENT_RANGE
+    from app.view.panel import ALPHA_EXPONENT_RANGE, GAMMA_EXPONENT_RANGE
 
     runner.submit(cmd.UpdateParams.of(gamma=10.0 ** GAMMA_EXPONENT_RANGE[1]))
     runner.submit(cmd.UpdateObstacle(enabled=True, alpha=10.0 ** ALPHA_EXPONENT_RANGE[1], control_points="links"))
@@ -297,12 +279,13 @@ def test_gamma_and_alpha_at_the_sliders_maximum_stay_finite(runner):
     runner.submit(cmd.SetTargetSource("out of reach and back"))
     frame = runner.advance(1500)
     assert frame.error is None and finite_frame(frame)
-    assert runner.obstacle is not None and runner.obstacle.alpha == 10.0 ** ALPHA_EXPONENT_RANGE[1]
+    obstacle = runner.session.params.obstacle
+    assert obstacle is not None and obstacle.alpha == 10.0 ** ALPHA_EXPONENT_RANGE[1]
 
 
-def test_gamma_and_alpha_at_the_cores_maximum_never_put_nan_in_the_frame(runner):
-    # Typed values beyond the sliders, up to what fi_core accepts. If the core cannot integrate that
-    # stiffness it refuses the step (state unchanged): the run pauses and says why.
+def test_gamma_at_the_cores_maximum_is_refused_with_a_message_and_reset_recovers(runner):
+    # Typed values beyond the sliders, up to what fi_core accepts: a stiffness it cannot integrate at
+    # dt = 1 ms. It refuses the step (state unchanged): the run pauses, says why, and Reset recovers.
     runner.submit(cmd.UpdateParams.of(gamma=fc.GAMMA_MAX))
     runner.submit(cmd.UpdateObstacle(enabled=True, alpha=1e6, control_points="links"))
     runner.submit(cmd.SetObstaclePose(tuple(runner.frame.ee_position + 0.01), (1.0, 0.0, 0.0, 0.0)))
@@ -310,12 +293,13 @@ def test_gamma_and_alpha_at_the_cores_maximum_never_put_nan_in_the_frame(runner)
     with np.errstate(all="ignore"):
         frame = runner.advance(1500)
     assert finite_frame(frame)
-    if frame.error is not None:
-        assert ("non-finite" in frame.error or "lower Gamma" in frame.error) and not frame.playing
-        runner.submit(cmd.UpdateObstacle(enabled=False))
-        runner.submit(cmd.Reset())
-        frame = runner.advance(100)
-        assert frame.error is None and frame.playing and finite_frame(frame)
+    assert frame.error is not None and not frame.playing
+    assert "non-finite" in frame.error or "lower Gamma" in frame.error
+    runner.submit(cmd.UpdateObstacle(enabled=False))
+    runner.submit(cmd.UpdateParams.of(gamma=1e4))
+    runner.submit(cmd.Reset())
+    frame = runner.advance(100)
+    assert frame.error is None and frame.playing and finite_frame(frame)
 
 
 @pytest.mark.parametrize(
@@ -331,19 +315,19 @@ def test_garbage_values_are_rejected_without_changing_anything(runner, command):
     frame = runner.advance(3)
     assert frame.notice.startswith("rejected"), frame.notice
     np.testing.assert_array_equal(frame.target_position, before.target_position)
-    np.testing.assert_array_equal(frame.obstacle_center, before.obstacle_center)
-    np.testing.assert_array_equal(frame.obstacle_radii, before.obstacle_radii)
+    np.testing.assert_array_equal(frame.obstacle.center, before.obstacle.center)
+    np.testing.assert_array_equal(frame.obstacle.radii, before.obstacle.radii)
     assert frame.time_scale == before.time_scale and frame.error is None and finite_frame(frame)
 
 
 @pytest.mark.parametrize("exc", [fc.NumericalError("non-finite Theta"), RuntimeError("boom")])
 def test_a_failing_step_pauses_with_its_message_and_reset_recovers(runner, monkeypatch, exc):
-    sim = runner.simulation("pinv")
+    ghost = sim(runner, "pinv")
 
     def failing_step(dt):
         raise exc
 
-    monkeypatch.setattr(sim, "step", failing_step)
+    monkeypatch.setattr(ghost, "step", failing_step)
     frame = runner.advance(5)
     assert not frame.playing
     assert "pinv ghost" in frame.error and str(exc) in frame.error
@@ -362,21 +346,21 @@ def test_ghosts_can_be_hidden_and_come_back_where_the_main_arm_is(runner):
     runner.submit(cmd.SetTarget((0.4, 0.2, 0.5), (1.0, 0.0, 0.0, 0.0)))
     frame = runner.advance(300)
     assert frame.ghosts == ("dls",) and "pinv" not in frame.arms
-    t_pinv = runner.simulation("pinv").t
+    t_pinv = sim(runner, "pinv").t
     runner.submit(cmd.SetGhost("pinv", True))
     frame = runner.advance(1)
     assert frame.ghosts == ("dls", "pinv")
     np.testing.assert_allclose(frame.arms["pinv"].q, frame.arms["main"].q, atol=0.05)
     # Its reference is seen on the main clock, whatever its own time.
-    sim = runner.simulation("pinv")
-    assert sim.t < frame.t and t_pinv < frame.t
-    np.testing.assert_allclose(sim.reference.sample(sim.t).position, frame.target_position)
+    ghost = sim(runner, "pinv")
+    assert ghost.t < frame.t and t_pinv < frame.t
+    np.testing.assert_allclose(ghost.reference.sample(ghost.t).position, frame.target_position)
     runner.submit(cmd.SetGhost("dls", False))
     runner.submit(cmd.SetGhost("pinv", False))
     assert runner.advance(1).arms.keys() == {"main"}
     runner.submit(cmd.SetGhost("pid", True))
     runner.process_pending()
-    assert "ghost" in runner.notice and "dls, pinv" in runner.notice
+    assert "ghost" in runner.session.notice and "dls, pinv" in runner.session.notice
 
 
 # ------------------------------------------------------------------ obstacle
@@ -386,18 +370,18 @@ def test_obstacle_commands_build_the_objective_of_eqs_36_37(runner):
     wxyz = fc.quaternion.from_axis_angle(np.array([0.0, 0.0, 1.0]), 0.4)
     runner.submit(cmd.SetObstaclePose((0.2, 0.3, 0.4), tuple(wxyz)))
     frame = runner.advance(2)
-    obstacle = runner.obstacle
+    obstacle = runner.session.params.obstacle
     assert obstacle is not None and obstacle.alpha == 2.5
     np.testing.assert_allclose(obstacle.center, (0.2, 0.3, 0.4))
     np.testing.assert_allclose(obstacle.radii, (0.1, 0.2, 0.3))
     np.testing.assert_allclose(obstacle.rotation, R, atol=1e-12)
     for name in ARMS:
-        assert runner.simulation(name).params.obstacle == obstacle
-        assert len(runner.simulation(name).control_points.links) == 7  # six joints + the end-effector
-    assert frame.control_points.shape == (7, 3) and frame.obstacle_enabled
+        assert sim(runner, name).params.obstacle == obstacle
+        assert len(sim(runner, name).control_points.links) == 7  # six joints + the end-effector
+    assert frame.obstacle.points.shape == (7, 3) and frame.obstacle.enabled
     runner.submit(cmd.UpdateObstacle(enabled=False))
     frame = runner.advance(1)
-    assert runner.obstacle is None and frame.control_points.shape == (0, 3)
+    assert runner.session.params.obstacle is None and frame.obstacle.points.shape == (0, 3)
 
 
 # ------------------------------------------------------------------ simulation controls
@@ -417,89 +401,92 @@ def test_pause_step_and_time_scale(runner):
 def test_reset_goes_back_to_t0_at_home_and_clears_history(runner, ur5):
     runner.submit(cmd.SetTarget((0.4, 0.2, 0.5), (1.0, 0.0, 0.0, 0.0)))
     runner.advance(500)
-    assert len(runner.history.buffers["main"]) > 0
+    assert len(runner.session.recorder.history.buffers["main"]) > 0
     runner.submit(cmd.Reset())
     frame = runner.advance(0)
-    assert frame.t == 0.0 and len(runner.history.buffers["main"]) == 0
+    assert frame.t == 0.0 and len(runner.session.recorder.history.buffers["main"]) == 0
     for name in ARMS:
-        np.testing.assert_allclose(runner.simulation(name).q, ur5.q_default)
-        assert not np.any(runner.simulation(name).theta)
+        np.testing.assert_allclose(sim(runner, name).q, ur5.q_default)
+        assert not np.any(sim(runner, name).theta)
     np.testing.assert_allclose(frame.target_position, frame.ee_position, atol=1e-12)
 
 
 def test_reset_theta_zeroes_the_estimate(runner):
     runner.advance(50)
-    assert np.any(runner.simulation().theta)
+    assert np.any(sim(runner).theta)
     runner.submit(cmd.ResetTheta())
     runner.process_pending()
-    assert not np.any(runner.simulation().theta)
+    assert not np.any(sim(runner).theta)
 
 
 # ------------------------------------------------------------------ robots
-def test_switching_robot_rebuilds_every_arm(runner, planar):
-    version = runner.frame.model_version
+def test_switching_robot_rebuilds_every_arm(runner):
+    version = runner.frame.robot.version
     runner.submit(cmd.SwitchRobot("planar_3r"))
-    frame = runner.advance(10)
-    assert frame.robot == "planar_3r" and frame.n_dof == 3 and frame.model_version == version + 1
-    assert runner.params.position_axes == (0, 1) and runner.params.task == "position"
+    frame = runner.settle()
+    assert frame.robot.name == "planar_3r" and len(frame.robot.joint_names) == 3
+    assert frame.robot.version == version + 1
+    assert runner.session.params.position_axes == (0, 1) and runner.session.params.task == "position"
     for name in ARMS:
-        assert runner.simulation(name).q.shape == (3,)
-    assert runner.history.columns.count("q3") == 1 and "q4" not in runner.history.columns
+        assert sim(runner, name).q.shape == (3,)
+    assert runner.session.recorder.history.columns.count("q3") == 1
+    assert "q4" not in runner.session.recorder.history.columns
     runner.submit(cmd.SwitchRobot("planar_3r"))  # the same robot again: nothing happens
-    assert runner.advance(1).model_version == version + 1
+    assert runner.settle().robot.version == version + 1
 
 
-def test_unknown_robot_keeps_the_current_one(runner):
+def test_unknown_robot_is_refused_with_the_valid_labels(runner):
     runner.submit(cmd.SwitchRobot("r2d2"))
-    frame = runner.advance(5)
-    assert frame.robot == "ur5" and "r2d2" in frame.notice and "zebra_zero" in frame.notice
+    frame = runner.settle()
+    assert frame.robot.name == "ur5" and "r2d2" in frame.notice and "zebra_zero" in frame.notice
 
 
-def test_custom_loader_is_used_for_urdf_paths(ur5, planar):
+def test_custom_loader_is_used_for_urdfs_known_at_start_up(ur5, planar):
     calls = []
 
     def loader(name, ee_link):
         calls.append((name, ee_link))
         return planar
 
-    r = Runner(ur5, load_model=loader, model_source=("/some/arm.urdf", None))
-    r.submit(cmd.SwitchRobot("/some/arm.urdf"))  # what it was started from: ignored
-    r.submit(cmd.SwitchRobot("/other/arm.urdf", "tool"))
-    r.process_pending()
-    assert calls == [("/other/arm.urdf", "tool")] and r.model is planar
+    choices = {"mine": ("/some/arm.urdf", None), "other": ("/other/arm.urdf", "tool")}
+    r = Runner(ur5, load_model=loader, model_source=("/some/arm.urdf", None), robot_choices=choices)
+    r.submit(cmd.SwitchRobot("mine"))  # what it was started from: ignored
+    r.submit(cmd.SwitchRobot("other"))
+    frame = r.settle()
+    assert calls == [("/other/arm.urdf", "tool")] and r.session.model is planar and frame.robot.label == "other"
 
 
 # ------------------------------------------------------------------ the paper's case studies
 @pytest.mark.parametrize("name", ["case1", "case2", "case3", "case4"])
 def test_case_studies_load_their_robot_gains_and_reference(runner, name):
-    cases = load_cases()
-    assert cases is not None, "app.paper.cases must provide CASES and build()"
-    setup = cases.build(name, units="m")
+    setup = cases.build(name, units="cm" if name == "case3" else "m")
     runner.submit(cmd.LoadCase(name))
+    runner.settle()
     frame = runner.advance(200)
-    assert frame.case == name and frame.robot == setup.robot and frame.target_source == name
-    prm = runner.params
+    assert frame.case == name and frame.robot.name == setup.robot and frame.target_source == name
+    prm = runner.session.params
     assert prm.gamma == setup.params.gamma and prm.task == setup.params.task
     assert prm.joint_mask == setup.joint_mask and prm.joint_speed_limit == DEFAULT_SPEED_LIMIT
-    assert frame.obstacle_enabled == (setup.obstacle is not None)
+    assert frame.obstacle.enabled == (setup.obstacle is not None)
     # Same closed loop as the reproduction's own simulation, given the demo's joint speed limit.
     reference = setup.simulation()
     reference.set_params(reference.params.replace(joint_speed_limit=DEFAULT_SPEED_LIMIT))
     for _ in range(200):
         reference.step(runner.dt)
-    np.testing.assert_allclose(runner.simulation().q, reference.q, atol=1e-9)
-    # Leaving the case: the controlled point is the robot's end-effector again.
+    np.testing.assert_allclose(sim(runner).q, reference.q, atol=1e-9)
+    # Leaving the case: the controlled point is the robot's end-effector again, in metres.
     runner.submit(cmd.SetTargetSource("drag"))
-    runner.process_pending()
-    link, point = runner.controlled_point
-    assert runner.frame.case is None and link == runner.model.chain.link_index(runner.model.ee_link)
-    assert not np.any(point)
+    frame = runner.process_pending()
+    model = runner.session.model
+    assert frame.case is None and frame.units == "m"
+    assert runner.session.arms.ee_index == model.chain.link_index(model.ee_link)
+    assert not np.any(runner.session.arms.ee_point)
 
 
 def test_unknown_case_is_rejected(runner):
     runner.submit(cmd.LoadCase("case9"))
     runner.process_pending()
-    assert "case9" in runner.notice
+    assert "case9" in runner.session.notice and "case4" in runner.session.notice
 
 
 def test_method_labels_name_the_paper_equations():
@@ -509,7 +496,7 @@ def test_method_labels_name_the_paper_equations():
 
 
 # ------------------------------------------------------------------ the real thread
-def test_thread_runs_in_real_time_and_applies_commands(ur5):
+def test_thread_applies_commands_and_stops_cleanly(ur5):
     r = Runner(ur5, ghosts=())
     r.start()
     try:
@@ -518,10 +505,8 @@ def test_thread_runs_in_real_time_and_applies_commands(ur5):
         goal = (0.45, 0.15, 0.45)
         r.submit(cmd.SetTarget(goal, tuple(r.frame.target_wxyz)))
         assert wait_for(lambda: np.allclose(r.frame.target_position, goal))
-        t_wall, t_sim = time.monotonic(), r.frame.t
-        time.sleep(0.5)
-        assert r.frame.t > t_sim  # still running (no timing claim: that is the benchmark's job)
-        assert time.monotonic() > t_wall
+        t_sim = r.frame.t
+        assert wait_for(lambda: r.frame.t > t_sim + 0.05)  # still stepping after the command
     finally:
         r.stop()
     assert not r.running
@@ -530,8 +515,8 @@ def test_thread_runs_in_real_time_and_applies_commands(ur5):
 
 def test_thread_survives_a_failing_step_and_recovers_on_reset(ur5, monkeypatch):
     r = Runner(ur5, ghosts=("pinv",))
-    sim = r.simulation("pinv")
-    monkeypatch.setattr(sim, "step", lambda dt: (_ for _ in ()).throw(fc.NumericalError("injected")))
+    ghost = r.session.arms.sims["pinv"]
+    monkeypatch.setattr(ghost, "step", lambda dt: (_ for _ in ()).throw(fc.NumericalError("injected")))
     r.start()
     try:
         assert wait_for(lambda: r.frame.error is not None)

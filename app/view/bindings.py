@@ -1,0 +1,106 @@
+"""Binding widgets to commands, and showing the values in force without echoing them back.
+
+viser runs a widget's ``on_update`` callbacks whenever its value is set, from a browser *or* from Python.
+The panel must show the values the session uses (after a case study set its gains, after a typed value
+was rejected or clamped, after a robot switch), and those values must never come back as commands: a
+:class:`Bindings` sets them "quietly" (its own callback ignores the update it is making, on that thread
+only, so a browser's concurrent change still goes through).
+
+Each binding remembers the ticket of the last command its widget sent; a widget is re-synchronised from a
+frame only once that frame has applied the command (``frame.applied >= ticket``), so a value the user just
+moved is never reset by a frame that predates the move.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from app.session.frame import Frame
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class Binding:
+    """One widget: how its value becomes a command, and which value a frame says is in force."""
+
+    handle: Any
+    to_command: Callable[..., Any]
+    """value -> command (buttons: () -> command)."""
+    shown: Callable[[Frame], Any] | None
+    """frame -> the value the widget should show (None: nothing to re-sync, e.g. a button)."""
+    ticket: int = 0
+    """Ticket of the last command this widget sent."""
+
+
+def same(a: Any, b: Any) -> bool:
+    """Widget values equal (floats to 1e-9 relative, tuples element-wise)."""
+    if isinstance(a, (tuple, list)) and isinstance(b, (tuple, list)):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) or isinstance(b, float):
+        try:
+            return math.isclose(float(a), float(b), rel_tol=1e-9, abs_tol=1e-12)
+        except (TypeError, ValueError):
+            return False
+    return a == b
+
+
+class Bindings:
+    """The panel's widget bindings.
+
+    Args:
+        submit: Queues a command, returns its ticket (``Runner.submit``).
+    """
+
+    def __init__(self, submit: Callable[[Any], int]) -> None:
+        self.submit = submit
+        self.items: list[Binding] = []
+        self._quiet = threading.local()
+
+    def bind(self, handle: Any, to_command: Callable[..., Any], shown: Callable[[Frame], Any] | None = None) -> Any:
+        """Send ``to_command(value)`` when the user changes ``handle``; show ``shown(frame)`` otherwise."""
+        binding = Binding(handle, to_command, shown)
+        self.items.append(binding)
+        handle.on_update(functools.partial(self.on_update, binding))
+        return handle
+
+    def bind_button(self, handle: Any, to_command: Callable[[], Any]) -> Any:
+        binding = Binding(handle, to_command, None)
+        self.items.append(binding)
+        handle.on_click(functools.partial(self.on_click, binding))
+        return handle
+
+    def unbind(self, handle: Any) -> None:
+        self.items = [b for b in self.items if b.handle is not handle]
+
+    def on_update(self, binding: Binding, event: Any) -> None:
+        """A widget changed: a command, unless the panel itself is setting it."""
+        if getattr(self._quiet, "handle", None) is binding.handle:
+            return
+        binding.ticket = self.submit(binding.to_command(event.target.value))
+
+    def on_click(self, binding: Binding, _: Any) -> None:
+        binding.ticket = self.submit(binding.to_command())
+
+    def set_quietly(self, handle: Any, value: Any) -> None:
+        """Show a value without it becoming a command."""
+        self._quiet.handle = handle
+        try:
+            handle.value = value
+        finally:
+            self._quiet.handle = None
+
+    def sync(self, frame: Frame) -> None:
+        """Every widget whose last command the frame has applied shows the value in force."""
+        for binding in self.items:
+            if binding.shown is None or frame.applied < binding.ticket:
+                continue
+            wanted = binding.shown(frame)
+            if wanted is not None and not same(binding.handle.value, wanted):
+                self.set_quietly(binding.handle, wanted)

@@ -1,0 +1,314 @@
+"""The control panel (folders Robot / Task / Solver / Obstacle / Simulation / Export) and its refresh.
+
+Every widget is bound (:mod:`app.view.bindings`) to a named handler of :mod:`app.view.handlers` that turns
+its value into a command, and to a function of the frame that says which value is in force. :meth:`Panel.refresh`
+shows a frame: the status line, the readouts, the labels with their units, the case's text, and every
+widget re-synchronised to the session's values (quietly: values the panel sets never become commands).
+The panel reads nothing but frames.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import threading
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import viser
+
+from app.session.dispatch import TIME_SCALE_RANGE
+from app.session.frame import Frame
+from app.view import handlers as h
+from app.view.bindings import Bindings
+from app.view.plots import Plots
+from app.view.scene import Scene
+from app.view.status import rate_text, status_text
+
+GAMMA_EXPONENT_RANGE = (0.0, 10.0)
+"""Gamma slider: 10^0 .. 10^10 1/(s m^2) (the paper's cm gains are 1e4 and 2.5e5 in SI)."""
+ALPHA_EXPONENT_RANGE = (-2.0, 4.0)
+W0_EXPONENT_RANGE = (-6.0, -1.0)
+LAMBDA_RANGE = (0.5, 200.0)
+PLOTS_WIDTH = 360
+"""Width of the plots panel docked on the left, px."""
+INTRO = (
+    "**fi-demo: Filtered Inverse kinematics.** Drag the target (the gizmo's green ball; or pick a trajectory) "
+    "and watch the arm through singularities; ghosts: DLS orange, pinv red."
+)
+
+
+def exponent(value: float) -> float:
+    """log10 of a positive gain (what a log slider shows)."""
+    return float(math.log10(max(float(value), 1e-300)))
+
+
+def _marks(low: float, high: float, every: int = 2) -> tuple[tuple[float, str], ...]:
+    return tuple((float(e), f"1e{e}") for e in range(int(low), int(high) + 1, every))
+
+
+def _scalar_gamma(frame: Frame) -> float | None:
+    g = frame.params.gamma
+    return float(g) if np.ndim(g) == 0 else None
+
+
+class Panel:
+    """The control panel on ``server.gui``.
+
+    Args:
+        server: The viser server.
+        submit: Queues a command, returns its ticket (``Runner.submit``).
+        scene: The 3D scene (display toggles, "Frame view").
+        frame: The first frame (the controls start from it).
+    """
+
+    def __init__(self, server: viser.ViserServer, submit: Callable[[Any], int], scene: Scene, frame: Frame) -> None:
+        self.server = server
+        self.scene = scene
+        self.bindings = Bindings(submit)
+        self._rebuild_lock = threading.Lock()
+        self._robot_version = -1
+        self._texts: dict[str, str] = {}
+        self.last_frame = frame
+        gui = server.gui
+        gui.configure_theme(control_width="large", show_logo=False, show_share_button=False, brand_color=(28, 126, 214))
+        self.gui_title = gui.add_markdown(INTRO)
+        self.gui_status = gui.add_markdown("starting...")
+        self.gui_frame_view = gui.add_button(
+            "Frame view", icon=viser.Icon.FOCUS_CENTERED, hint="robot, target, obstacle"
+        )
+        self.gui_frame_view.on_click(self.on_frame_view)
+        _robot_folder(self, frame)
+        _task_folder(self, frame)
+        _solver_folder(self, frame)
+        _obstacle_folder(self, frame)
+        _simulation_folder(self, frame)
+        self.panel_plots = gui.add_panel()
+        self.tab_plots = self.panel_plots.add_tab("Plots: last 10 s", viser.Icon.CHART_LINE)
+        self.plots = Plots(gui, self.tab_plots)
+        self.panel_plots.dock_left()
+        self.panel_plots.set_width(PLOTS_WIDTH)
+        gui.main_panel.dock_right()  # the 3D view in between, nothing floating over it
+        with gui.add_folder("Export", expand_by_default=False):
+            gui.add_markdown("The last run (up to 2 min at 100 Hz, every arm): t, q, q̇, target, errors, w, speeds. SI.")
+            self.gui_export = gui.add_button("Download CSV", icon=viser.Icon.DOWNLOAD)
+            self.gui_export.on_click(self.on_export)
+        self.refresh(frame)
+
+    # ------------------------------------------------------------------ callbacks that are not commands
+    def on_frame_view(self, _: Any) -> None:
+        self.scene.frame_view()
+
+    def on_export(self, event: Any) -> None:
+        frame = self.last_frame
+        data = frame.history.to_csv({name: arm.label for name, arm in frame.arms.items()})
+        target = event.client if event.client is not None else self.server
+        target.send_file_download("fi-demo-run.csv", data)
+
+    def on_ellipsoid(self, event: Any) -> None:
+        self.scene.show_ellipsoid = bool(event.target.value)
+
+    def on_trails(self, event: Any) -> None:
+        self.scene.show_trails = bool(event.target.value)
+
+    # ------------------------------------------------------------------ refresh (render thread)
+    def rebuild_robot_controls(self, frame: Frame) -> None:
+        """Robot dropdown, presets and joint-lock checkboxes for the frame's robot (at start, after a switch)."""
+        with self._rebuild_lock:
+            robot = frame.robot
+            for box in getattr(self, "gui_locks", []):
+                self.bindings.unbind(box)
+                box.remove()
+            self.gui_locks = []
+            with self.folder_locks:
+                for i, name in enumerate(robot.joint_names):
+                    box = self.server.gui.add_checkbox(f"lock {name}", False)
+                    self.bindings.bind(box, functools.partial(h.joint_lock, i), functools.partial(_locked, i))
+                    self.gui_locks.append(box)
+            self.gui_robot.options = robot.choices
+            self.gui_preset.options = robot.presets
+            self.gui_preset.value = next((p for p in robot.presets if "singular" in p), robot.presets[0])
+            self._robot_version = robot.version
+
+    def refresh(self, frame: Frame) -> None:
+        """Show a frame in the panel (a few times per second)."""
+        self.last_frame = frame
+        if frame.robot.version != self._robot_version:
+            self.rebuild_robot_controls(frame)
+        self.bindings.sync(frame)
+        gamma = _scalar_gamma(frame)
+        texts = {
+            "gui_status": status_text(frame),
+            "gui_rate": rate_text(frame),
+            "gui_case_text": frame.case_text or "",
+        }
+        labels = {
+            "gui_gamma": "Γ = matrix" if gamma is None else f"Γ = {gamma:.2g} [1/(s·m²)]",
+            "gui_dls_w0": f"DLS w0 = {frame.params.dls_w0:.2g} [{frame.w_unit}]",
+            "gui_alpha": f"αf = {frame.obstacle.alpha:.3g}",
+            "gui_play": "Pause" if frame.playing else "Play",
+        }
+        for name, text in texts.items():
+            if self._texts.get(name) != text:
+                getattr(self, name).content = text
+                self._texts[name] = text
+        for name, label in labels.items():
+            if self._texts.get(name) != label:
+                getattr(self, name).label = label
+                self._texts[name] = label
+        self.gui_case_text.visible = frame.case_text is not None
+        self.gui_dls_w0.hint = f"DLS damps when the manipulability w < w0 ({frame.w_unit}; the slider shows log10 w0)"
+        self.gui_play.icon = viser.Icon.PLAYER_PAUSE if frame.playing else viser.Icon.PLAYER_PLAY
+        self.plots.update(frame)
+
+
+def _locked(index: int, frame: Frame) -> bool | None:
+    mask = frame.params.joint_mask
+    if index >= len(frame.robot.joint_names):
+        return None
+    return False if mask is None else not mask[index]
+
+
+def _robot_folder(p: Panel, frame: Frame) -> None:
+    gui, bind = p.server.gui, p.bindings
+    p.folder_robot = gui.add_folder("Robot", expand_by_default=False)
+    with p.folder_robot:
+        robot = frame.robot
+        p.gui_robot = gui.add_dropdown("Robot", robot.choices, initial_value=robot.label, hint="switch arm")
+        bind.bind(p.gui_robot, h.robot, _robot_shown)
+        p.gui_preset = gui.add_dropdown("Preset", robot.presets, initial_value=robot.presets[0])
+        p.gui_go_preset = gui.add_button("Go to preset", hint="teleport every arm there, Theta = 0")
+        bind.bind_button(p.gui_go_preset, lambda: h.preset(p.gui_preset.value))
+        p.gui_reset_pose = bind.bind_button(gui.add_button("Reset pose"), h.reset_pose)
+        p.folder_locks = gui.add_folder("Joint locks", expand_by_default=False)
+
+
+def _gamma_shown(frame: Frame) -> float | None:
+    gamma = _scalar_gamma(frame)
+    return None if gamma is None else exponent(gamma)
+
+
+def _robot_shown(frame: Frame) -> str:
+    if frame.loading is not None and frame.loading[0] == "robot":
+        return frame.loading[1]
+    return frame.robot.label
+
+
+def _source_shown(frame: Frame) -> str | None:
+    name = frame.loading[1] if frame.loading is not None and frame.loading[0] == "case" else frame.target_source
+    return next((label for label, n in frame.target_sources if n == name), None)
+
+
+def _task_folder(p: Panel, frame: Frame) -> None:
+    gui, bind = p.server.gui, p.bindings
+    prm = frame.params
+    with gui.add_folder("Task"):
+        labels = {label: name for label, name in frame.target_sources}
+        p.gui_source = gui.add_dropdown("Target", tuple(labels), initial_value=_source_shown(frame))
+        bind.bind(p.gui_source, lambda label: h.target_source(labels.get(label, label)), _source_shown)
+        p.gui_case_text = gui.add_markdown("", visible=False)
+        p.gui_speed = gui.add_slider("Speed [x]", 0.1, 4.0, 0.05, 1.0, hint="trajectory speed multiplier")
+        bind.bind(p.gui_speed, h.trajectory_speed, lambda f: f.trajectory_speed)
+        p.gui_reset_target = bind.bind_button(gui.add_button("Reset target to end-effector"), h.reset_target)
+        task = h.label_of(h.TASK_CHOICES, prm.task)
+        p.gui_task = bind.bind(
+            gui.add_dropdown("Task", tuple(h.TASK_CHOICES), initial_value=task),
+            h.task,
+            lambda f: h.label_of(h.TASK_CHOICES, f.params.task),
+        )
+        p.gui_lambda_p = bind.bind(
+            gui.add_slider("Λp [1/s]", *LAMBDA_RANGE, 0.5, float(prm.lambda_p)), h.lambda_p, lambda f: f.params.lambda_p
+        )
+        p.gui_lambda_o = bind.bind(
+            gui.add_slider("Λo [1/s]", *LAMBDA_RANGE, 0.5, float(prm.lambda_o)), h.lambda_o, lambda f: f.params.lambda_o
+        )
+
+
+def _solver_folder(p: Panel, frame: Frame) -> None:
+    gui, bind = p.server.gui, p.bindings
+    prm = frame.params
+    with gui.add_folder("Solver"):
+        method = h.method_choice(prm.method, prm.law)
+        p.gui_method = bind.bind(
+            gui.add_dropdown("Method", tuple(h.METHOD_CHOICES), initial_value=method),
+            h.method,
+            lambda f: h.method_choice(f.params.method, f.params.law),
+        )
+        gamma = _scalar_gamma(frame) or 1e4
+        p.gui_gamma = gui.add_slider(
+            "Γ", *GAMMA_EXPONENT_RANGE, 0.1, exponent(gamma), marks=_marks(*GAMMA_EXPONENT_RANGE),
+            hint="FI update gain Γ, 1/(s·m²), on a log scale (the slider shows log10 Γ)",
+        )  # fmt: skip
+        bind.bind(
+            p.gui_gamma, h.gamma_exponent, lambda f: None if _scalar_gamma(f) is None else exponent(f.params.gamma)
+        )
+        p.gui_modified = bind.bind(
+            gui.add_checkbox("Modified law u = ΘΘᵀKᵀv (eq. 21)", bool(prm.modified)), h.modified,
+            lambda f: bool(f.params.modified),
+        )  # fmt: skip
+        p.gui_reset_theta = bind.bind_button(gui.add_button("Reset Θ"), h.reset_theta)
+        p.gui_dls_delta = bind.bind(
+            gui.add_slider("DLS δ [m²]", 0.0, 0.3, 0.001, float(prm.dls_delta)), h.dls_delta,
+            lambda f: f.params.dls_delta,
+        )  # fmt: skip
+        p.gui_dls_w0 = gui.add_slider(
+            "DLS w0", *W0_EXPONENT_RANGE, 0.1, exponent(prm.dls_w0), marks=_marks(*W0_EXPONENT_RANGE, every=1)
+        )
+        bind.bind(p.gui_dls_w0, h.dls_w0_exponent, lambda f: exponent(f.params.dls_w0))
+        p.gui_ghost_dls = bind.bind(
+            gui.add_checkbox("Ghost: DLS (orange)", "dls" in frame.ghosts), functools.partial(h.ghost, "dls"),
+            lambda f: "dls" in f.ghosts,
+        )  # fmt: skip
+        p.gui_ghost_pinv = bind.bind(
+            gui.add_checkbox("Ghost: pinv (red)", "pinv" in frame.ghosts), functools.partial(h.ghost, "pinv"),
+            lambda f: "pinv" in f.ghosts,
+        )  # fmt: skip
+
+
+def _obstacle_folder(p: Panel, frame: Frame) -> None:
+    gui, bind = p.server.gui, p.bindings
+    o = frame.obstacle
+    with gui.add_folder("Obstacle", expand_by_default=False):
+        p.gui_obstacle = bind.bind(gui.add_checkbox("Avoid obstacle", o.enabled), h.obstacle_enabled,
+                                   lambda f: f.obstacle.enabled)  # fmt: skip
+        p.gui_alpha = gui.add_slider(
+            "αf", *ALPHA_EXPONENT_RANGE, 0.1, exponent(o.alpha), marks=_marks(*ALPHA_EXPONENT_RANGE),
+            hint="obstacle gain alpha_f of eq. (36), log scale",
+        )  # fmt: skip
+        bind.bind(p.gui_alpha, h.obstacle_alpha_exponent, lambda f: exponent(f.obstacle.alpha))
+        p.gui_radii = gui.add_vector3("Radii [m]", tuple(float(r) for r in o.radii), min=(0.005,) * 3, step=0.005)
+        bind.bind(p.gui_radii, h.obstacle_radii, lambda f: tuple(float(r) for r in f.obstacle.radii))
+        mode = h.label_of(h.CONTROL_POINT_CHOICES, o.control_point_mode)
+        p.gui_points = bind.bind(
+            gui.add_dropdown("f evaluated at", tuple(h.CONTROL_POINT_CHOICES), initial_value=mode),
+            h.control_points,
+            lambda f: h.label_of(h.CONTROL_POINT_CHOICES, f.obstacle.control_point_mode),
+        )
+
+
+def _simulation_folder(p: Panel, frame: Frame) -> None:
+    gui, bind = p.server.gui, p.bindings
+    with gui.add_folder("Simulation"):
+        p.gui_play = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+        bind.bind_button(p.gui_play, lambda: h.play_pause(p.last_frame.playing))
+        p.gui_step = bind.bind_button(gui.add_button("Step 1 ms", icon=viser.Icon.PLAYER_TRACK_NEXT), h.step)
+        p.gui_reset = bind.bind_button(
+            gui.add_button("Reset", icon=viser.Icon.REFRESH, hint="t = 0 at the default pose (or the case's start)"),
+            h.reset,
+        )
+        p.gui_time_scale = bind.bind(
+            gui.add_slider("Time scale", *TIME_SCALE_RANGE, 0.05, frame.time_scale), h.time_scale,
+            lambda f: f.time_scale,
+        )  # fmt: skip
+        p.gui_speed_limit = gui.add_slider(
+            "Joint speed limit [rad/s]", 0.5, 50.0, 0.5, float(frame.params.joint_speed_limit or 2 * math.pi),
+            hint="every displayed arm is slowed down uniformly above this (pinv would fly off otherwise); "
+            "the plots show the commanded speed before the limit",
+        )  # fmt: skip
+        bind.bind(p.gui_speed_limit, h.speed_limit, lambda f: f.params.joint_speed_limit)
+        p.gui_ellipsoid = gui.add_checkbox("Manipulability ellipsoid", p.scene.show_ellipsoid)
+        p.gui_ellipsoid.on_update(p.on_ellipsoid)
+        p.gui_trails = gui.add_checkbox("Trails", p.scene.show_trails)
+        p.gui_trails.on_update(p.on_trails)
+        p.gui_rate = gui.add_markdown("")

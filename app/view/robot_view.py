@@ -1,0 +1,143 @@
+"""One displayed robot: the URDF's visual meshes, posed by ``fi_core``'s forward kinematics.
+
+The meshes are read from ``model.new_urdf()`` (the same yourdfpy scene that ``viser.extras.ViserUrdf``
+reads), but instead of ViserUrdf's nested frame per URDF joint, updated through yourdfpy's own forward
+kinematics at every frame (about 3.5 ms per robot per frame for a UR5, i.e. more than half a core for
+three robots at 60 Hz), every mesh hangs under one frame per *actuated* joint of the chain, whose world
+pose is ``T_world_joint`` from ``fi_core``. A frame is then n pose updates, skipped when q is unchanged.
+Links off the chain (fingers, the flange beyond ``ee_link``) ride rigidly on their chain ancestor.
+
+A ghost is drawn in one translucent colour and fades with its separation from the main arm: invisible
+while it coincides with it (it would only tint it), fully shown once it has clearly parted.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import viser
+
+import fi_core as fc
+
+GHOST_OPACITY = 0.3
+"""Opacity of a ghost that has clearly parted from the main arm."""
+FADE_START = 0.01
+"""Separation (``ArmFrame.separation``) below which a ghost is hidden."""
+FADE_FULL = 0.05
+"""Separation at which a ghost reaches ``GHOST_OPACITY``."""
+FADE_LEVELS = 4
+"""Opacity steps between hidden and full (fewer messages than a continuous fade)."""
+
+
+def ghost_opacity(separation: float) -> float:
+    """Opacity of a ghost at this separation from the main arm: 0 until ``FADE_START``, then up to
+    ``GHOST_OPACITY`` at ``FADE_FULL``, in ``FADE_LEVELS`` steps."""
+    x = (separation - FADE_START) / (FADE_FULL - FADE_START)
+    level = np.ceil(np.clip(x, 0.0, 1.0) * FADE_LEVELS) / FADE_LEVELS
+    return float(GHOST_OPACITY * level)
+
+
+def mesh_placements(model: Any, urdf: Any) -> list[tuple[int, str, np.ndarray, Any]]:
+    """Each visual mesh as (joint group, geometry name, T_group_geom (4, 4), trimesh in the URDF's frame).
+
+    Group 0 is the fixed base, group k the frame moved by actuated joint k-1; a mesh's world pose is
+    ``T_world_group(q) @ T_group_geom``.
+    """
+    chain = model.chain
+    state = chain.forward(np.zeros(chain.n_dof))
+    T_group0 = np.concatenate((np.eye(4)[None], state.T_world_joint), axis=0)
+    scene = urdf.scene
+    parents = scene.graph.transforms.parents
+    chain_links = set(chain.link_names)
+    out = []
+    for geom_name, mesh in scene.geometry.items():
+        anchor = parents.get(geom_name)
+        while anchor is not None and anchor not in chain_links:
+            anchor = parents.get(anchor)
+        if anchor is None:  # not attached to the chain at all (e.g. a second arm): not shown
+            continue
+        group = int(np.count_nonzero(chain.ancestor_mask(anchor)))
+        T_world_anchor = state.T_world_link[chain.link_index(anchor)]
+        T_group_geom = np.linalg.inv(T_group0[group]) @ T_world_anchor @ urdf.get_transform(geom_name, anchor)
+        out.append((group, geom_name, T_group_geom, mesh))
+    return out
+
+
+class RobotView:
+    """One robot in the scene.
+
+    Args:
+        server: The viser server.
+        model: The robot (``chain``, ``new_urdf()``).
+        root: Scene node under which everything is placed.
+        color: RGB of a translucent ghost (meshes merged per joint, one colour); None for the true colours.
+    """
+
+    def __init__(self, server: viser.ViserServer, model: Any, root: str, color: tuple | None) -> None:
+        import trimesh
+
+        self.placements = mesh_placements(model, model.new_urdf())  # never the simulation's urdf
+        chain = model.chain
+        groups: dict[int, list[Any]] = {}
+        for group, _name, T_group_geom, mesh in self.placements:
+            m = mesh.copy()
+            m.apply_transform(T_group_geom)
+            groups.setdefault(group, []).append(m)
+        self.root = server.scene.add_frame(root, show_axes=False)
+        self.frames = [server.scene.add_frame(f"{root}/g{k}", show_axes=False) for k in range(chain.n_dof + 1)]
+        self.meshes: list[Any] = []
+        for k, ms in groups.items():
+            if color is None:
+                for i, m in enumerate(ms):
+                    self.meshes.append(server.scene.add_mesh_trimesh(f"{root}/g{k}/m{i}", m))
+            else:
+                merged = trimesh.util.concatenate(ms)
+                self.meshes.append(
+                    server.scene.add_mesh_simple(
+                        f"{root}/g{k}/merged",
+                        merged.vertices,
+                        merged.faces,
+                        color=color,
+                        opacity=GHOST_OPACITY,
+                        cast_shadow=False,
+                        receive_shadow=False,
+                        visible=False,
+                    )
+                )
+        self._chain = chain
+        self._q: np.ndarray | None = None
+        self._visible = True
+        self.opacity = GHOST_OPACITY if color is None else 0.0
+        """Opacity shown (a ghost starts hidden until it parts from the main arm)."""
+
+    def update(self, q: np.ndarray) -> None:
+        """Pose the robot at q (n,); nothing is sent if q moved less than 1e-6 since the last update."""
+        if self._q is not None and np.max(np.abs(q - self._q), initial=0.0) < 1e-6:
+            return
+        self._q = np.array(q, dtype=float)
+        T = self._chain.forward(self._q).T_world_joint  # (n, 4, 4)
+        wxyz = fc.quaternion.from_matrix(T[:, :3, :3])
+        for k, frame in enumerate(self.frames[1:]):
+            frame.wxyz = wxyz[k]
+            frame.position = T[k, :3, 3]
+
+    def fade(self, separation: float) -> None:
+        """A ghost: hidden while it coincides with the main arm, fading in as it parts."""
+        opacity = ghost_opacity(separation)
+        if opacity != self.opacity:
+            for mesh in self.meshes:
+                mesh.visible = opacity > 0.0
+                if opacity > 0.0:
+                    mesh.opacity = opacity
+            self.opacity = opacity
+
+    def set_visible(self, visible: bool) -> None:
+        if visible != self._visible:
+            self.root.visible = visible
+            self._visible = visible
+            if not visible:
+                self._q = None  # pose again when shown
+
+    def remove(self) -> None:
+        self.root.remove()

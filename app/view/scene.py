@@ -1,0 +1,298 @@
+"""The 3D scene: draws :class:`app.session.frame.Frame` objects into viser, and owns the two gizmos.
+
+What the user sees:
+
+* the robot (its URDF meshes, :mod:`app.view.robot_view`) and its end-effector frame;
+* ghost robots driven by DLS (orange) and pinv (red) from the same target, hidden while they coincide
+  with the main arm and fading in as they part;
+* the target: a transform gizmo with a small sphere (rotation rings hidden in the position-only task);
+* trails of the end-effector (blue; ghosts in their colours) and of the reference (green), last 3 s;
+* the obstacle (while avoidance is on): a semi-transparent ellipsoid with the semi-axes ``radii`` along the
+  columns of R_f (the level set f = alpha/e of eq. 36), its own gizmo (position = mu, rotation = R_f), and
+  the control points where f is evaluated;
+* the manipulability ellipsoid at the end-effector (toggle): the image of the unit ball of joint speeds by
+  the position Jacobian, scaled by ``ELLIPSOID_SCALE``; it flattens at a singularity.
+
+The scene reads nothing but the frames it is given; the gizmos' handlers turn a drag into a command and
+hand it to ``submit``. Every update of one frame happens inside ``server.atomic()``. Nothing non-finite is
+ever sent: a frame with a non-finite number is skipped.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import viser
+
+import fi_core as fc
+from app.session.frame import Frame
+from app.view import camera, handlers
+from app.view.robot_view import RobotView
+
+logger = logging.getLogger(__name__)
+
+COLORS = {
+    "main": (0x1C, 0x7E, 0xD6),
+    "dls": (0xF0, 0x8C, 0x00),
+    "pinv": (0xE0, 0x31, 0x31),
+    "target": (0x2F, 0x9E, 0x44),
+    "obstacle": (0x86, 0x2E, 0x9C),
+}
+"""RGB colour of each arm and marker (the plots use the same)."""
+TRAIL_SECONDS = 3.0
+ELLIPSOID_SCALE = 0.25
+"""Manipulability ellipsoid: semi-axis = sigma_i x this (rad): the end-effector displacement for 0.25 rad."""
+
+
+def finite(*arrays: Any) -> bool:
+    return all(np.all(np.isfinite(np.asarray(a, dtype=float))) for a in arrays)
+
+
+def _segments(points: np.ndarray) -> np.ndarray:
+    """(N, 3) polyline -> (N-1, 2, 3) segments."""
+    return np.stack((points[:-1], points[1:]), axis=1)
+
+
+def _differs(shown: Any, wanted: np.ndarray) -> bool:
+    shown = np.asarray(shown, dtype=float)
+    return shown.shape != wanted.shape or not np.allclose(shown, wanted, rtol=0.0, atol=1e-9)
+
+
+class Scene:
+    """Everything in the 3D view; :meth:`render` shows a frame.
+
+    Args:
+        server: The viser server (all browsers share this scene).
+        submit: Queues a command and returns its ticket (``Runner.submit``).
+    """
+
+    def __init__(self, server: viser.ViserServer, submit: Callable[[Any], int]) -> None:
+        self.server = server
+        self.submit = submit
+        self.show_ellipsoid = True
+        self.show_trails = True
+        self.robots: dict[str, RobotView] = {}
+        self.last_frame: Frame | None = None
+        self._nodes: list[Any] = []
+        self._robot_version = -1
+        self._view_version = -1
+        self._renders = 0
+        server.scene.set_up_direction("+z")
+
+    # ------------------------------------------------------------------ building
+    def build(self, frame: Frame) -> None:
+        """(Re)create every node for the frame's robot (at start and after a robot switch)."""
+        for node in [*self.robots.values(), *self._nodes]:
+            node.remove()
+        robot = frame.robot
+        reach = robot.geometry.reach
+        scene = self.server.scene
+        self.reach = reach
+        grid = scene.add_grid(
+            "/grid", width=4 * reach, height=4 * reach, cell_size=reach / 8, section_size=reach / 2, plane="xy"
+        )
+        self.robots = {"main": RobotView(self.server, robot.model, "/robot", None)}
+        for ghost in ("dls", "pinv"):
+            self.robots[ghost] = RobotView(self.server, robot.model, f"/ghost_{ghost}", COLORS[ghost])
+        self._build_markers(0.12 * reach)
+        self._nodes = [grid, self.ee_frame, self.target, self.obstacle, self.control_points, self.ellipsoid]
+        self._nodes += list(self.trails.values())
+        self._robot_version = robot.version
+        self._trail_sent: dict[str, np.ndarray] = {}
+        self._ellipsoid_q: np.ndarray | None = None
+        self._target_version = -1
+        self._target_ticket = 0
+        self._obstacle_version = -1
+        self._obstacle_ticket = 0
+        self._task: str | None = None
+        self._obstacle_shown: bool | None = None
+
+    def _build_markers(self, s: float) -> None:
+        scene = self.server.scene
+        self.ee_frame = scene.add_frame("/ee", axes_length=s, axes_radius=s / 25, origin_radius=s / 12)
+        self.target = scene.add_transform_controls(
+            "/target", scale=2.5 * s, line_width=3.0, depth_test=False, opacity=0.9
+        )
+        self.target.on_update(self.on_target_gizmo)
+        scene.add_icosphere("/target/ball", radius=s / 5, color=COLORS["target"], subdivisions=2)
+        self.obstacle = scene.add_transform_controls(
+            "/obstacle", scale=2.1 * s, line_width=2.5, depth_test=False, opacity=0.8, visible=False
+        )
+        self.obstacle.on_update(self.on_obstacle_gizmo)
+        self.obstacle_shape = scene.add_icosphere(
+            "/obstacle/ellipsoid", radius=1.0, color=COLORS["obstacle"], subdivisions=3, opacity=0.3,
+            cast_shadow=False, receive_shadow=False,
+        )  # fmt: skip
+        self.control_points = scene.add_point_cloud(
+            "/control_points", points=np.zeros((1, 3)), colors=COLORS["obstacle"], point_size=s / 4,
+            point_shape="circle", visible=False,
+        )  # fmt: skip
+        self.ellipsoid = scene.add_icosphere(
+            "/manipulability", radius=1.0, color=(0x74, 0xC0, 0xFC), subdivisions=3, opacity=0.25,
+            cast_shadow=False, receive_shadow=False,
+        )  # fmt: skip
+        self.trails = {
+            name: scene.add_line_segments(
+                f"/trails/{name}", np.zeros((1, 2, 3)), COLORS[name], thickness=s / (12 if name == "main" else 20)
+            )
+            for name in ("main", "dls", "pinv", "target")
+        }
+
+    def invalidate(self) -> None:
+        """Rebuild every node at the next frame (after a frame failed to show)."""
+        self._robot_version = -1
+
+    # ------------------------------------------------------------------ camera
+    def frame_view(self, frame: Frame | None = None) -> None:
+        """Point every browser's camera (and late joiners') at the robot, the target and the obstacle."""
+        frame = frame or self.last_frame
+        if frame is None:
+            return
+        position, look_at = camera.framing(frame.bounds(), frame.robot.geometry.plane_normal is not None)
+        self.server.initial_camera.position = tuple(position)
+        self.server.initial_camera.look_at = tuple(look_at)
+        self.server.initial_camera.up = (0.0, 0.0, 1.0)
+        for client in self.server.get_clients().values():
+            with client.atomic():
+                client.camera.position = tuple(position)
+                client.camera.look_at = tuple(look_at)
+                client.camera.up_direction = (0.0, 0.0, 1.0)
+
+    # ------------------------------------------------------------------ gizmo callbacks (browser only)
+    def on_target_gizmo(self, event: viser.TransformControlsEvent) -> None:
+        self._target_ticket = self.submit(handlers.target_moved(event.target.position, event.target.wxyz))
+
+    def on_obstacle_gizmo(self, event: viser.TransformControlsEvent) -> None:
+        self._obstacle_ticket = self.submit(handlers.obstacle_moved(event.target.position, event.target.wxyz))
+
+    # ------------------------------------------------------------------ rendering
+    def render(self, frame: Frame) -> bool:
+        """Show a frame; returns False (and sends nothing) if it holds a non-finite number."""
+        arrays = [arm.q for arm in frame.arms.values()]
+        arrays += [frame.ee_position, frame.target_position, frame.target_wxyz, frame.obstacle.points]
+        if not finite(*arrays):
+            logger.error("frame %d holds a non-finite value: not rendered", frame.seq)
+            return False
+        if frame.robot.version != self._robot_version:
+            self.build(frame)
+        trails = self._trail_points(frame) if self.show_trails else None
+        with self.server.atomic():
+            for name, view in self.robots.items():
+                arm = frame.arms.get(name)
+                view.set_visible(arm is not None)
+                if arm is not None:
+                    view.update(arm.q)
+                    if name != "main":
+                        view.fade(arm.separation)
+            self.ee_frame.position = frame.ee_position
+            self.ee_frame.wxyz = frame.ee_wxyz
+            self._render_target(frame)
+            self._render_obstacle(frame)
+            self._render_ellipsoid(frame)
+            if trails is not None:
+                self._render_trails(frame, trails)
+            elif not self.show_trails:
+                for trail in self.trails.values():
+                    trail.visible = False
+        self.last_frame = frame
+        if frame.view_version != self._view_version:
+            self._view_version = frame.view_version
+            self.frame_view(frame)
+        self._renders += 1
+        return True
+
+    def _render_target(self, frame: Frame) -> None:
+        task = frame.params.task
+        if task != self._task:
+            self.target.disable_rotations = task == "position"
+            self._task = task
+        # While dragging, the browser owns the gizmo. The session moves it when it moves the target itself,
+        # when a trajectory drives it, and once a drag's command was applied (or rejected) the gizmo shows
+        # the target in force.
+        settled = frame.applied >= self._target_ticket and (
+            _differs(self.target.position, frame.target_position) or _differs(self.target.wxyz, frame.target_wxyz)
+        )
+        if frame.target_source != "drag" or frame.target_version != self._target_version or settled:
+            self.target.position = frame.target_position
+            self.target.wxyz = frame.target_wxyz
+            self._target_version = frame.target_version
+
+    def _render_obstacle(self, frame: Frame) -> None:
+        o = frame.obstacle
+        if o.enabled != self._obstacle_shown:
+            self.obstacle.visible = o.enabled
+            self.control_points.visible = o.enabled
+            self._obstacle_shown = o.enabled
+        settled = frame.applied >= self._obstacle_ticket and (
+            _differs(self.obstacle.position, o.center) or _differs(self.obstacle.wxyz, o.wxyz)
+        )
+        if o.version != self._obstacle_version or settled:
+            self.obstacle.position = o.center
+            self.obstacle.wxyz = o.wxyz
+            self._obstacle_version = o.version
+        if o.enabled:
+            self.obstacle_shape.scale = tuple(float(r) for r in o.radii)
+            if len(o.points):
+                self.control_points.points = o.points.astype(np.float32)
+
+    def _render_ellipsoid(self, frame: Frame) -> None:
+        self.ellipsoid.visible = self.show_ellipsoid
+        q = frame.arms["main"].q
+        if not self.show_ellipsoid or (self._ellipsoid_q is not None and not _differs(q, self._ellipsoid_q)):
+            return
+        self._ellipsoid_q = q
+        scale, wxyz = manipulability_ellipsoid(frame, self.reach)
+        self.ellipsoid.position = frame.ee_position
+        self.ellipsoid.wxyz = wxyz
+        self.ellipsoid.scale = scale
+
+    def _trail_points(self, frame: Frame) -> dict[str, np.ndarray]:
+        history = frame.history
+        rows = int(TRAIL_SECONDS / history.record_period)
+        ee = [history.column(c) for c in ("ee_x", "ee_y", "ee_z")]
+        tg = [history.column(c) for c in ("target_x", "target_y", "target_z")]
+        data = history.buffers["main"].last(rows, every=2)
+        out = {"main": data[:, ee], "target": data[:, tg]}
+        for ghost in ("dls", "pinv"):
+            out[ghost] = history.buffers[ghost].last(rows, every=2)[:, ee]
+        return out
+
+    def _render_trails(self, frame: Frame, trails: dict[str, np.ndarray]) -> None:
+        for name, trail in self.trails.items():
+            points = trails[name]
+            active = name in ("main", "target") or name in frame.ghosts
+            ok = active and len(points) >= 2 and finite(points) and np.all(np.abs(points) < 1e6)
+            trail.visible = bool(ok)
+            last = self._trail_sent.get(name)
+            if ok and (last is None or _differs(last, points)):
+                trail.points = _segments(points).astype(np.float32)  # only when it moved: an idle scene is quiet
+                self._trail_sent[name] = points
+
+
+def manipulability_ellipsoid(frame: Frame, reach: float) -> tuple[tuple[float, float, float], np.ndarray]:
+    """Semi-axes (3,) and orientation wxyz of the main arm's velocity ellipsoid at its end-effector.
+
+    The ellipsoid is ``{J_p u : ||u|| <= ELLIPSOID_SCALE}`` for the position Jacobian J_p over the unlocked
+    joints (from the frame's own chain, in metres): its axes are the left singular vectors of J_p, its
+    semi-axes the singular values times the scale. A floor of 0.2 % of the reach keeps a degenerate axis
+    drawable.
+    """
+    q = frame.arms["main"].q
+    J = frame.robot.chain.jacobian(q, frame.ee_link, frame.ee_point)[:3]
+    mask = frame.params.joint_mask
+    if mask is not None:
+        J = J[:, np.array(mask, dtype=bool)]
+    if J.shape[1] == 0:
+        U, S = np.eye(3), np.zeros(3)
+    else:
+        U, S, _ = np.linalg.svd(J)
+        S = np.concatenate((S, np.zeros(3 - len(S))))
+    if np.linalg.det(U) < 0:
+        U = U.copy()
+        U[:, 2] *= -1.0
+    floor = 2e-3 * reach
+    scale = tuple(float(max(s * ELLIPSOID_SCALE, floor)) for s in S)
+    return scale, fc.quaternion.from_matrix(U)

@@ -1,0 +1,48 @@
+"""The texts of the panel: the status line and the Simulation folder's readouts, from a frame."""
+
+from __future__ import annotations
+
+from app.session.frame import Frame
+
+
+def status_text(frame: Frame) -> str:
+    """The status line: method, robot, time and RTF; then the near-singular warning, the error, a notice."""
+    main = frame.arms["main"]
+    state = f"RTF {frame.rtf:.2f}" if frame.playing else "paused"
+    lines = [f"**{main.label}** on {frame.robot.name} · t = {frame.t:.2f} s · {state}"]
+    if frame.case is not None:
+        lines.append(f"Playing the paper's {frame.case}" + (" (simulated in cm)." if frame.units == "cm" else "."))
+    if frame.error is not None:
+        lines.append(f"**Error:** {frame.error}. Press **Reset** to recover.")
+    if frame.warning is not None:
+        lines.append(f"**Warning:** {frame.warning}")
+    diag = main.diagnostics
+    if diag is not None:
+        limit = frame.params.joint_speed_limit
+        clipped = limit is not None and diag.speed_commanded > diag.speed_applied * (1 + 1e-9) + 1e-12
+        text = f"‖e_p‖ = {diag.error_position:.3g} m · commanded ‖q̇‖ = {diag.speed_commanded:.3g} rad/s"
+        if clipped:
+            text += f" (limited to {limit:.3g} per joint)"
+        lines.append(text)
+    for ghost in frame.ghosts:
+        d = frame.arms[ghost].diagnostics
+        if d is not None:
+            lines.append(
+                f"{frame.arms[ghost].label} ghost: ‖e_p‖ = {d.error_position:.3g} m · "
+                f"commanded ‖q̇‖ = {d.speed_commanded:.3g} rad/s"
+            )
+    if frame.notice is not None:
+        lines.append(f"_{frame.notice}_")
+    return "  \n".join(lines)
+
+
+def rate_text(frame: Frame) -> str:
+    """Readouts of the Simulation folder: step rate, real-time factor, cost of a step."""
+    if not frame.playing:
+        return "paused"
+    arms = len(frame.arms)
+    slow = " (slower than real time: the machine cannot keep up)" if frame.rtf < 0.98 * frame.time_scale else ""
+    return (
+        f"{frame.step_rate:.0f} steps/s · RTF {frame.rtf:.2f} (target {frame.time_scale:.2f}){slow}  \n"
+        f"{frame.step_cost * 1e6:.0f} µs per step of {arms} arm{'s' if arms > 1 else ''}"
+    )

@@ -136,7 +136,7 @@ def test_robot_dropdown_rebuilds_scene_and_robot_controls(demo):
     frame = settle(demo)
     assert frame.robot.name == "planar_3r" and demo.runner.session.chain.n_dof == 3
     assert len(demo.gui.gui_locks) == 3 and "folded singular" in demo.gui.gui_preset.options
-    assert demo.scene._robot_version == frame.robot.version
+    assert demo.scene.robots["main"].frames and demo.scene.last_frame.robot is frame.robot
     demo.gui.gui_locks[1].value = True
     settle(demo)
     assert demo.runner.session.params.joint_mask == (True, False, True)

@@ -68,7 +68,7 @@ class Panel:
         self.scene = scene
         self.bindings = Bindings(submit)
         self._rebuild_lock = threading.Lock()
-        self._robot_version = -1
+        self._robot: object | None = None
         self._texts: dict[str, str] = {}
         self.last_frame = frame
         gui = server.gui
@@ -129,12 +129,12 @@ class Panel:
             self.gui_robot.options = robot.choices
             self.gui_preset.options = robot.presets
             self.gui_preset.value = next((p for p in robot.presets if "singular" in p), robot.presets[0])
-            self._robot_version = robot.version
+            self._robot = robot
 
     def refresh(self, frame: Frame) -> None:
         """Show a frame in the panel (a few times per second)."""
         self.last_frame = frame
-        if frame.robot.version != self._robot_version:
+        if frame.robot is not self._robot:
             self.rebuild_robot_controls(frame)
         self.bindings.sync(frame)
         gamma = _scalar_gamma(frame)

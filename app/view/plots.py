@@ -53,13 +53,13 @@ def charts(frame: Frame) -> tuple[Chart, ...]:
 
 
 def tick_label(value: float) -> str:
-    """A tick's text that shows its magnitude: "0", "0.002", "0.25", "40", "1e-4", "2.5e+05"."""
+    """A tick's text that shows its magnitude: "0", "0.002", "0.25", "40", "2.5e-4", "2.5e5"."""
     if value == 0.0:
         return "0"
     if 1e-3 <= abs(value) < 1e4:
         return f"{value:.4g}"
-    mantissa, exp = f"{value:.2g}".split("e") if "e" in f"{value:.2g}" else (f"{value:.2g}", "0")
-    return f"{mantissa}e{int(exp)}"
+    mantissa, exp = f"{value:.1e}".split("e")
+    return f"{mantissa.rstrip('0').rstrip('.')}e{int(exp)}"
 
 
 def _nice_ceil(x: float) -> float:

@@ -77,7 +77,7 @@ class Scene:
         self.robots: dict[str, RobotView] = {}
         self.last_frame: Frame | None = None
         self._nodes: list[Any] = []
-        self._robot_version = -1
+        self._robot: object | None = None
         self._view_version = -1
         self._renders = 0
         server.scene.set_up_direction("+z")
@@ -100,7 +100,7 @@ class Scene:
         self._build_markers(0.12 * reach)
         self._nodes = [grid, self.ee_frame, self.target, self.obstacle, self.control_points, self.ellipsoid]
         self._nodes += list(self.trails.values())
-        self._robot_version = robot.version
+        self._robot = robot
         self._trail_sent: dict[str, np.ndarray] = {}
         self._ellipsoid_q: np.ndarray | None = None
         self._target_version = -1
@@ -143,7 +143,7 @@ class Scene:
 
     def invalidate(self) -> None:
         """Rebuild every node at the next frame (after a frame failed to show)."""
-        self._robot_version = -1
+        self._robot = None
 
     # ------------------------------------------------------------------ camera
     def frame_view(self, frame: Frame | None = None) -> None:
@@ -176,7 +176,7 @@ class Scene:
         if not finite(*arrays):
             logger.error("frame %d holds a non-finite value: not rendered", frame.seq)
             return False
-        if frame.robot.version != self._robot_version:
+        if frame.robot is not self._robot:  # another robot (or another runner's): rebuild
             self.build(frame)
         trails = self._trail_points(frame) if self.show_trails else None
         with self.server.atomic():

@@ -17,6 +17,7 @@ from fi_core.control import (
     transpose_control,
 )
 from fi_core.exceptions import FiError, InvalidParameterError, NumericalError, ShapeError
+from fi_core.filter_analysis import FilterAnalysis, analyze_snapshot, compute_filter_analysis
 from fi_core.filtered_inverse import (
     GAMMA_MAX,
     INTEGRATORS,
@@ -57,6 +58,7 @@ __all__ = [
     "Circle",
     "ControlPoints",
     "FiError",
+    "FilterAnalysis",
     "FilteredInverse",
     "InvalidParameterError",
     "Joint",
@@ -70,7 +72,9 @@ __all__ = [
     "SimulationParams",
     "Snapshot",
     "StaticPose",
+    "analyze_snapshot",
     "command",
+    "compute_filter_analysis",
     "distance_to_center",
     "dls_control",
     "dls_damping",

@@ -192,9 +192,10 @@ def _check_inputs(K, theta, gamma, law, modified, task_rows, position_axes):
         if theta.ndim < 2 or theta.shape[-2:] != (n, m):
             raise ShapeError("theta", theta.shape, f"(..., {n}, {m}) to pair with K of shape {K.shape}")
         try:
-            np.broadcast_shapes(K.shape[:-2], theta.shape[:-2])
+            batch = np.broadcast_shapes(K.shape[:-2], theta.shape[:-2])
         except ValueError:
             raise ShapeError("theta", theta.shape, f"batch axes that broadcast with K's {K.shape[:-2]}") from None
+        K, theta = np.broadcast_to(K, batch + (m, n)), np.broadcast_to(theta, batch + (n, m))
     gamma = check_gain("gamma", gamma, n, high=GAMMA_MAX)
     check_choice("law", law, LAWS)
     if not isinstance(modified, (bool, np.bool_)):
@@ -257,21 +258,12 @@ def compute_filter_analysis(
     dls_w0 = check_scalar("dls_w0", dls_w0, low=0.0)
     arrow_scale = check_scalar("arrow_scale", arrow_scale, low=0.0, low_inclusive=False)
     rcond = check_scalar("rcond", rcond, low=0.0, high=1.0, low_inclusive=False, high_inclusive=False)
-    m, n = K.shape[-2:]
-    if theta is not None:
-        batch = np.broadcast_shapes(K.shape[:-2], theta.shape[:-2])
-        K = np.broadcast_to(K, batch + (m, n))
-        theta = np.broadcast_to(theta, batch + (n, m))
+    m = K.shape[-2]
     U, s, Vh = np.linalg.svd(K, full_matrices=True)
     sigma = np.zeros(K.shape[:-2] + (m,))
     sigma[..., : s.shape[-1]] = s
     lam2 = dls_damping_of(K, dls_delta, dls_w0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        denom = np.square(sigma) + lam2[..., None]
-        dls_fraction = np.where(sigma > 0, np.square(sigma) / np.where(denom > 0, denom, 1.0), 0.0)
-        dls_gain = np.where(sigma > 0, sigma / np.where(denom > 0, denom, 1.0), 0.0)
-        kept = sigma > rcond * sigma[..., :1]
-        pinv_gain = np.where(kept, 1.0 / np.where(kept, sigma, 1.0), 0.0)
+    dls_fraction, dls_gain, pinv_fraction, pinv_gain = _baselines(sigma, lam2, rcond)
     tau = _time_constants(sigma, _gain_along(gamma, Vh, m), law)
     plain = mod = fi_fraction = fi_gain = None
     if theta is not None:
@@ -294,7 +286,7 @@ def compute_filter_analysis(
         dls_damping=lam2,
         dls_fraction=dls_fraction,
         dls_gain=dls_gain,
-        pinv_fraction=kept.astype(float),
+        pinv_fraction=pinv_fraction,
         pinv_gain=pinv_gain,
         weakest=weakest,
         arrow_direction=arrow,
@@ -303,6 +295,17 @@ def compute_filter_analysis(
     unit = "m/rad" if task_rows == len(axes) and axes else ""
     text = _texts(analysis, unit)
     return FilterAnalysis(**analysis, text=text)
+
+
+def _baselines(sigma: np.ndarray, lam2: np.ndarray, rcond: float) -> tuple[np.ndarray, ...]:
+    """DLS fraction and gain, pinv fraction and gain, all (..., m); 0 wherever a method drops a direction."""
+    denom = np.square(sigma) + lam2[..., None]
+    safe = np.where(denom > 0, denom, 1.0)
+    dls_fraction = np.where(sigma > 0, np.square(sigma) / safe, 0.0)
+    dls_gain = np.where(sigma > 0, sigma / safe, 0.0)
+    kept = sigma > rcond * sigma[..., :1]  # np.linalg.pinv's cut-off, relative to sigma_1
+    pinv_gain = np.where(kept, 1.0 / np.where(kept, sigma, 1.0), 0.0)
+    return dls_fraction, dls_gain, kept.astype(float), pinv_gain
 
 
 def _weakest(sigma: np.ndarray, task_share: np.ndarray) -> np.ndarray:

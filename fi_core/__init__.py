@@ -28,6 +28,10 @@ from fi_core.filtered_inverse import (
     right_residual,
     theta_dot,
 )
+from fi_core.joint_limits import JointLimits, limit_distance
+from fi_core.joint_limits import augment as augment_joint_limits
+from fi_core.joint_limits import clamp_velocity as clamp_joint_velocity
+from fi_core.joint_limits import objective as joint_limit_objective
 from fi_core.obstacle import Obstacle, distance_to_center
 from fi_core.obstacle import objective as obstacle_objective
 from fi_core.reference import Blend, Circle, Line, Reference, ReferenceSample, StaticPose
@@ -62,6 +66,7 @@ __all__ = [
     "FilteredInverse",
     "InvalidParameterError",
     "Joint",
+    "JointLimits",
     "Line",
     "NumericalError",
     "Obstacle",
@@ -73,13 +78,17 @@ __all__ = [
     "Snapshot",
     "StaticPose",
     "analyze_snapshot",
+    "augment_joint_limits",
+    "clamp_joint_velocity",
     "command",
     "compute_filter_analysis",
     "distance_to_center",
     "dls_control",
     "dls_damping",
     "integrate_theta",
+    "joint_limit_objective",
     "left_residual",
+    "limit_distance",
     "make_control_points",
     "manipulability",
     "modified_control",

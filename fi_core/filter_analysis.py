@@ -203,6 +203,8 @@ def _check_inputs(K, theta, gamma, law, modified, task_rows, position_axes):
     task_rows = m if task_rows is None else task_rows
     if isinstance(task_rows, bool) or not isinstance(task_rows, (int, np.integer)) or not 1 <= task_rows <= m:
         raise InvalidParameterError("task_rows", task_rows, f"an integer in [1, {m}] (the rows of K that are the task)")
+    if position_axes is None:
+        position_axes = (0, 1, 2)[: min(3, task_rows)]
     try:
         axes = tuple(position_axes)
     except TypeError:
@@ -225,7 +227,7 @@ def compute_filter_analysis(
     dls_delta: float = 0.0,
     dls_w0: float = 0.0,
     task_rows: int | None = None,
-    position_axes: tuple[int, ...] = (0, 1, 2),
+    position_axes: tuple[int, ...] | None = None,
     arrow_scale: float = 1.0,
     rcond: float = 1e-15,
 ) -> FilterAnalysis:
@@ -242,7 +244,8 @@ def compute_filter_analysis(
         dls_w0: DLS manipulability threshold (units of K to the power m_e).
         task_rows: How many leading rows of K are the task (default all); the rest are objective rows.
         position_axes: World axes of the leading linear-velocity rows of K (``(0, 1, 2)`` for the
-            position and pose tasks, e.g. ``(0, 1)`` for a planar xy task); they give the arrow.
+            position and pose tasks, e.g. ``(0, 1)`` for a planar xy task); they give the arrow. Default:
+            the first ``min(3, task_rows)`` of x, y, z.
         arrow_scale: Arrow length per unit of σ_min, m per (m/rad), > 0.
         rcond: Relative cut-off below which pinv drops a direction (as :func:`fi_core.pinv_control`).
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import fi_core as fc
 from fi_core.filter_analysis import compute_filter_analysis, dls_damping_of, format_duration, mode_rates
@@ -270,3 +272,27 @@ def test_bad_inputs_raise_clear_errors():
     with pytest.raises(fc.InvalidParameterError, match=r"invalid law='up'"):
         mode_rates(np.ones(3), np.ones(3), 1.0, "up")
     assert issubclass(fc.ShapeError, ValueError) and issubclass(fc.InvalidParameterError, fc.FiError)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    m=st.integers(1, 6),
+    n=st.integers(1, 6),
+    rank=st.integers(0, 6),
+    scale=st.sampled_from([0.0, 1e-9, 1e-3, 1.0, 1e3]),
+    seed=st.integers(0, 2**16),
+)
+def test_numbers_stay_finite_and_in_range_for_any_matrix(m, n, rank, scale, seed):
+    rng = np.random.default_rng(seed)
+    r = min(rank, m, n)
+    K = scale * rng.standard_normal((m, r)) @ rng.standard_normal((r, n))  # rank <= r, possibly all zeros
+    theta = rng.standard_normal((n, m))
+    a = compute_filter_analysis(K, theta, gamma=10.0, dls_delta=0.1, dls_w0=1.0, task_rows=max(1, m - 1))
+    for name in ("sigma", "task_share", "fi_fraction", "fi_gain", "dls_fraction", "dls_gain", "pinv_gain"):
+        assert np.all(np.isfinite(getattr(a, name))), name
+    assert np.all(np.isfinite(a.arrow_direction)) and np.isfinite(a.arrow_length)
+    assert np.all((a.dls_fraction >= 0) & (a.dls_fraction <= 1)) and np.all(a.fi_fraction_modified >= 0)
+    assert set(np.unique(a.pinv_fraction)) <= {0.0, 1.0}
+    assert np.all(np.isinf(a.fi_time_constant) == (a.sigma == 0))
+    assert np.linalg.norm(a.arrow_direction) in (0.0, pytest.approx(1.0))
+    assert isinstance(a.text, str) and a.text.startswith("weakest direction: σ = ")

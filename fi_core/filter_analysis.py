@@ -295,9 +295,8 @@ def compute_filter_analysis(
         arrow_direction=arrow,
         arrow_length=arrow_scale * sigma_weak * (np.linalg.norm(arrow, axis=-1) > 0),
     )
-    unit = "m/rad" if task_rows == len(axes) and axes else ""
-    text = _texts(analysis, unit)
-    return FilterAnalysis(**analysis, text=text)
+    unit = "m/rad" if task_rows == len(axes) and axes else ""  # pose rows mix m/rad and rad/rad
+    return FilterAnalysis(**analysis, text=_texts(analysis, unit))
 
 
 def _baselines(sigma: np.ndarray, lam2: np.ndarray, rcond: float) -> tuple[np.ndarray, ...]:

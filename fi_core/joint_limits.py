@@ -149,7 +149,12 @@ def objective(limits: JointLimits, q: np.ndarray, active: np.ndarray | None = No
         ShapeError, InvalidParameterError: q not (..., n) and finite, or bad ``active``.
     """
     idx = _active_index(limits, active)
-    q = limits.check_q(q)[..., idx]
+    return objective_unchecked(limits, limits.check_q(q), idx)
+
+
+def objective_unchecked(limits: JointLimits, q: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`objective` without validation, for the hot loop: q (..., n) finite, idx (n_active,) int indices."""
+    q = q[..., idx]
     d = limits.margin[idx]
     s_up = np.maximum(0.0, q - (limits.upper[idx] - d)) / d  # 0 for upper = inf (q - inf = -inf)
     s_lo = np.maximum(0.0, (limits.lower[idx] + d) - q) / d
@@ -213,14 +218,23 @@ def clamp_velocity(
     """
     check_choice("clamp mode", mode, CLAMP_MODES)
     idx = _active_index(limits, active)
-    q = limits.check_q(q)[..., idx]
+    q = limits.check_q(q)
     u = check_array("u", u, (len(idx),))
+    if dt is not None:
+        dt = check_scalar("dt", dt, low=0.0, low_inclusive=False)
+    return clamp_velocity_unchecked(limits, q, u, dt, idx, mode)
+
+
+def clamp_velocity_unchecked(
+    limits: JointLimits, q: np.ndarray, u: np.ndarray, dt: float | None, idx: np.ndarray, mode: str = "clip"
+) -> np.ndarray:
+    """:func:`clamp_velocity` without validation, for the hot loop (q (..., n), u (..., len(idx)) finite)."""
+    q = q[..., idx]
     lower, upper = limits.lower[idx], limits.upper[idx]
     if dt is None:
         hi = np.where(q >= upper, 0.0, np.inf)
         lo = np.where(q <= lower, 0.0, -np.inf)
     else:
-        dt = check_scalar("dt", dt, low=0.0, low_inclusive=False)
         hi = np.maximum(0.0, (upper - q) / dt)  # inf for upper = inf
         lo = np.minimum(0.0, (lower - q) / dt)
     if mode == "clip":

@@ -237,3 +237,18 @@ def test_bad_limits_raise_clear_errors(limits):
         jl.clamp_velocity(limits, q, np.ones(4), dt=0.0)
     with pytest.raises(fc.InvalidParameterError, match=r"invalid clamp mode='soft': expected one of 'clip', 'scale'"):
         jl.clamp_velocity(limits, q, np.ones(4), mode="soft")
+
+
+def test_unchecked_hot_loop_variants_agree_with_the_checked_ones(limits):
+    rng = np.random.default_rng(3)
+    q = rng.uniform([-3, -1.2, 0, -0.1], [3, 1.2, 2.4, 0.6], size=(7, 4))
+    u = rng.standard_normal((7, 3))
+    idx = np.array([1, 2, 3])
+    f, K_l = jl.objective(limits, q, idx)
+    f_fast, K_fast = jl.objective_unchecked(limits, q, idx)
+    np.testing.assert_array_equal(f, f_fast)
+    np.testing.assert_array_equal(K_l, K_fast)
+    for mode in jl.CLAMP_MODES:
+        for dt in (None, 0.05):
+            expected = jl.clamp_velocity(limits, q, u, dt, idx, mode)
+            np.testing.assert_array_equal(jl.clamp_velocity_unchecked(limits, q, u, dt, idx, mode), expected)

@@ -265,7 +265,9 @@ def compute_filter_analysis(
     U, s, Vh = np.linalg.svd(K, full_matrices=True)
     sigma = np.zeros(K.shape[:-2] + (m,))
     sigma[..., : s.shape[-1]] = s
-    lam2 = dls_damping_of(K, dls_delta, dls_w0)
+    # The damping schedule reads the task rows' manipulability, as Simulation's DLS does (an objective row
+    # would make det(K_+ K_+^T) ~ 0 and keep DLS fully damped).
+    lam2 = dls_damping_of(K[..., :task_rows, :], dls_delta, dls_w0)
     dls_fraction, dls_gain, pinv_fraction, pinv_gain = _baselines(sigma, lam2, rcond)
     tau = _time_constants(sigma, _gain_along(gamma, Vh, m), law)
     plain = mod = fi_fraction = fi_gain = None

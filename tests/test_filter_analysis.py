@@ -296,3 +296,13 @@ def test_numbers_stay_finite_and_in_range_for_any_matrix(m, n, rank, scale, seed
     assert np.all(np.isinf(a.fi_time_constant) == (a.sigma == 0))
     assert np.linalg.norm(a.arrow_direction) in (0.0, pytest.approx(1.0))
     assert isinstance(a.text, str) and a.text.startswith("weakest direction: σ = ")
+
+
+def test_dls_damping_reads_the_task_rows_not_the_objective_row():
+    # A 6-DoF pose task at a regular K plus an (inactive) obstacle row: K_+ is 7 x 6, det(K_+ K_+^T) = 0.
+    rng = np.random.default_rng(7)
+    K = rng.normal(size=(6, 6))
+    K_aug = np.vstack((K, np.zeros((1, 6))))
+    w = float(np.sqrt(np.linalg.det(K @ K.T)))
+    analysis = compute_filter_analysis(K_aug, dls_delta=0.5, dls_w0=0.5 * w, task_rows=6)
+    assert float(analysis.dls_damping) == 0.0

@@ -16,11 +16,12 @@ GAMMA = 1e4
 """FI update gain of the closed-loop rows, 1/(s m^2) (the app's default)."""
 # A Newton-like FI solve: Lambda dt = 1 on the position and Lambda_o dt = 2 on e_o = sin(angle / 2) n
 # (eq. 34), i.e. the whole error in one step, with a gain stiff enough that Theta reaches the inverse of K
-# within each step (gamma dt sigma_min^2 >> 1).
+# within each step: gamma dt sigma_min^2 ~ 100 for the UR5 and the Panda at q_default (sigma_min ~ 0.22).
+# Larger gains cost more squarings for nothing; 1e4 also converges, in one or two more iterations.
 IK_DT = 2e-3  # s
 IK_LAMBDA_P = 500.0  # 1/s
 IK_LAMBDA_O = 1000.0  # 1/s
-IK_GAMMA = 1e9  # 1/(s m^2)
+IK_GAMMA = 1e6  # 1/(s m^2)
 
 
 class Kinematics:

@@ -200,8 +200,9 @@ def _compare(bench: Bench, library: str, robot: str, get: Callable, T0: np.ndarr
     """Record the deviation of ``get() -> (T, J)`` from ``(T0, J0)`` (or why it failed)."""
     try:
         T, J = get()
-        deviation = float(max(np.abs(T - T0).max(), np.abs(J - J0).max()))
-        if not np.isfinite(deviation):  # NaN compares false with everything: make it fail the check
+        # np.maximum propagates NaN (the built-in max would drop it); NaN then fails the check as inf.
+        deviation = float(np.maximum(np.abs(T - T0).max(), np.abs(J - J0).max()))
+        if not np.isfinite(deviation):
             deviation = np.inf
     except Exception as err:  # a peer that cannot even compute loses its row; the run goes on
         bench.problems[(library, robot)] = _failure(err, "failed")
@@ -407,16 +408,17 @@ def ik_rows(bench: Bench, models: dict[str, robots.RobotModel], repeats: int):
 
 # ---------------------------------------------------------------------- printing
 def markdown(headers: list[str], rows: list[list[str]]) -> str:
-    """A markdown table, padded so that it also reads as plain text."""
+    """A markdown table, padded so that it also reads as plain text (text columns left, numbers right)."""
     widths = [max(len(str(r[i])) for r in [headers, *rows]) for i in range(len(headers))]
+    left = [i == 0 or "status" in h for i, h in enumerate(headers)]
 
     def line(cells):
-        padded = [
-            str(c).ljust(w) if i == 0 else str(c).rjust(w) for i, (c, w) in enumerate(zip(cells, widths, strict=True))
-        ]
+        padded = [str(c).ljust(w) if lf else str(c).rjust(w) for c, w, lf in zip(cells, widths, left, strict=True)]
         return "| " + " | ".join(padded) + " |"
 
-    rule = "|" + "|".join("-" * (w + 2) if i == 0 else "-" * (w + 1) + ":" for i, w in enumerate(widths)) + "|"
+    rule = (
+        "|" + "|".join("-" * (w + 2) if lf else "-" * (w + 1) + ":" for w, lf in zip(widths, left, strict=True)) + "|"
+    )
     return "\n".join([line(headers), rule, *(line(r) for r in rows)])
 
 
@@ -465,7 +467,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nOne closed-loop step, median µs; circle r = 5 cm, period 4 s, dt = {DT * 1e3:g} ms, Λ = 5/s")
     headers, rows, checks = step_rows(bench, models, repeats, block)
     print(markdown(headers, rows))
-    print("Hand-written Pinocchio loops vs fi-demo, max |q| difference after 300 steps: " + "; ".join(checks))
+    print(
+        "Hand-written Pinocchio loops vs fi-demo, max |q| difference after 300 steps: "
+        + ("; ".join(checks) or "not run")
+    )
     print("pink and mink run their FrameTask at gain Λ dt (the same feedback, without our feed-forward r_dot).")
 
     print("\nBatch of 1,000 UR5s, robot-steps/s (median)")

@@ -250,9 +250,23 @@ class LoopSpec:
     """Orientation gain, 1/s."""
 
 
-def _target(spec: LoopSpec, t: float) -> tuple[np.ndarray, np.ndarray]:
-    sample = spec.reference.sample(t)
-    return sample.position, fc.quaternion.as_matrix(sample.quat)
+class _Target:
+    """The reference at t as ``(p, R)`` for a peer's frame task.
+
+    The rotation matrix is rebuilt only when the reference hands out a new quaternion (a Circle returns
+    the same constant one): ``fc.quaternion.as_matrix`` costs ~25 µs, which would otherwise be charged to
+    the peer's step although our own Simulation never converts.
+    """
+
+    def __init__(self, reference: fc.Reference) -> None:
+        self.reference = reference
+        self._quat = self._R = None
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        sample = self.reference.sample(t)
+        if sample.quat is not self._quat:
+            self._quat, self._R = sample.quat, fc.quaternion.as_matrix(sample.quat)
+        return sample.position, self._R
 
 
 class PinkLoop:
@@ -268,10 +282,11 @@ class PinkLoop:
         self.task = pink.tasks.FrameTask(
             spec.robot.ee_link, position_cost=1.0, orientation_cost=orientation_cost, gain=spec.lambda_p * spec.dt
         )
+        self.target = _Target(spec.reference)
         self.t = 0.0
 
     def step(self) -> None:
-        p, R = _target(self.spec, self.t)
+        p, R = self.target(self.t)
         self.task.set_target(self.pin.SE3(R, p))
         v = self.pink.solve_ik(self.configuration, [self.task], self.spec.dt, solver="daqp")
         self.configuration.integrate_inplace(v, self.spec.dt)
@@ -301,8 +316,8 @@ class MinkLoop:
         self.t = 0.0
 
     def step(self) -> None:
-        p, R = _target(self.spec, self.t)
-        self.task.set_target(self.mink.SE3.from_rotation_and_translation(self.mink.SO3.from_matrix(R), p))
+        sample = self.spec.reference.sample(self.t)  # mink's SE3 is wxyz_xyz: no conversion needed
+        self.task.set_target(self.mink.SE3(np.concatenate((sample.quat, sample.position))))
         v = self.mink.solve_ik(self.configuration, [self.task], self.spec.dt, solver="daqp")
         self.configuration.integrate_inplace(v, self.spec.dt)
         self.t += self.spec.dt

@@ -42,6 +42,7 @@ from benchmarks import peer_models as pm
 
 DT = 1e-3  # s, the closed-loop step
 AGREEMENT_TOL = 1e-12  # largest pose / Jacobian deviation from ours before a library's timings are refused
+TRAJECTORY_TOL = 1e-9  # rad: the hand-written loops compute the same v, so they follow fi-demo's q(t) to rounding
 IK_TOL = 1e-6  # m and rad: max(position error, rotation angle) at which an IK solve has converged
 ROBOTS = ("ur5", "panda")
 QP_LIBRARIES = {"pink": ("Pinocchio", ("pink", "daqp")), "mink": ("MuJoCo", ("mink", "daqp"))}
@@ -319,7 +320,10 @@ def step_rows(bench: Bench, models: dict[str, robots.RobotModel], repeats: int, 
             spec = circle_spec(robot, task)
             headers += [f"{name} {task} µs", "× fi-demo"]
             deviation = trajectory_deviation(bench, name, spec, steps=300)
-            checks += [f"{name} {task} {method} {dev:.0e} rad" for method, dev in deviation.items()]
+            checks += [
+                f"{name} {task} {method} {dev:.0e} rad" + ("" if dev <= TRAJECTORY_TOL else " (DIFFERENT v?)")
+                for method, dev in deviation.items()
+            ]
             times = bench.timed(f"step {name} {task}", step_cases(bench, name, spec), repeats, block)
             for key, (_, library) in STEP_ROWS.items():
                 rows[key] += _time_cells(times, key, "fi", bench.status(library, name))
@@ -442,7 +446,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="a short smoke run (noisy numbers)")
     args = parser.parse_args(argv)
-    repeats, block, batch_repeats, ik_repeats, configs = (3, 20, 2, 3, 3) if args.quick else (21, 200, 7, 15, 8)
+    repeats, block, batch_repeats, ik_repeats, configs = (3, 20, 2, 3, 3) if args.quick else (31, 300, 11, 31, 8)
     start = time.perf_counter()
     models = {name: robots.load(name) for name in ROBOTS}
     bench = load_bench(models)

@@ -1,8 +1,8 @@
 """fi-demo side by side with Pinocchio, MuJoCo, Robotics Toolbox, pink and mink, in one run on this machine.
 
-Run: ``python benchmarks/peers.py`` (about a minute; ``--quick`` for a smoke run). The peers are the
+Run: ``python benchmarks/peers.py`` (about 30 s; ``--quick``: a few seconds, noisy). The peers are the
 optional ``bench`` extra (``pip install -e ".[bench]"``); a library that is missing or fails to import or
-to load the robot becomes a row "not installed: reason" and the others carry on.
+to load the robot becomes a row "not installed: reason" (or "failed to load: ...") and the others carry on.
 
 Every library loads the same URDF (``robots.load("ur5")`` and ``"panda"``: example-robot-data, found
 offline). First each library's end-effector pose and Jacobian are checked against ours at random

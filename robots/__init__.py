@@ -19,14 +19,23 @@ from robots.exceptions import (
     UnknownRobotError,
     UnsupportedJointError,
     UrdfError,
+    UrdfFileError,
     UrdfNotFoundError,
+    UrdfStructureError,
+    UrdfTooLargeError,
+    UrdfValueError,
 )
 from robots.registry import BUNDLED, MODELS_DIR, available, load
 from robots.robot_model import RobotModel
+from robots.urdf_checks import MAX_CHAIN_JOINTS, MAX_JOINTS, MAX_MESH_BYTES, MAX_URDF_BYTES
 from robots.urdf_loader import SUPPORTED_JOINT_TYPES
 
 __all__ = [
     "BUNDLED",
+    "MAX_CHAIN_JOINTS",
+    "MAX_JOINTS",
+    "MAX_MESH_BYTES",
+    "MAX_URDF_BYTES",
     "MODELS_DIR",
     "SUPPORTED_JOINT_TYPES",
     "MeshNotFoundWarning",
@@ -37,7 +46,11 @@ __all__ = [
     "UnknownRobotError",
     "UnsupportedJointError",
     "UrdfError",
+    "UrdfFileError",
     "UrdfNotFoundError",
+    "UrdfStructureError",
+    "UrdfTooLargeError",
+    "UrdfValueError",
     "available",
     "load",
 ]

@@ -74,6 +74,55 @@ class UrdfNotFoundError(UrdfError, FileNotFoundError):
     """The URDF file does not exist (or a bundled robot's data package is not installed)."""
 
 
+class UrdfFileError(UrdfError, OSError):
+    """The path exists but is not a readable regular file (a directory, a FIFO, a device...)."""
+
+
+class UrdfTooLargeError(UrdfError):
+    """A URDF beyond the loader's budget (file size, XML elements or depth, joints, chain length, meshes).
+
+    Attributes:
+        quantity: What was counted (``"file size"``, ``"joints"``...).
+        value: How much the file has.
+        limit: The most the loader accepts.
+    """
+
+    def __init__(self, urdf_path: Path | str, quantity: str, value: float, limit: float, reason: str) -> None:
+        self.quantity = quantity
+        self.value = value
+        self.limit = limit
+        super().__init__(urdf_path, reason)
+
+
+class UrdfStructureError(UrdfError):
+    """The links and joints do not form one tree (cycle, two parents, missing or duplicate names...).
+
+    Attributes:
+        element: The offending element, e.g. ``"joint 'j2'"`` or ``"link 'a'"`` (named in the reason too).
+    """
+
+    def __init__(self, urdf_path: Path | str, element: str, reason: str) -> None:
+        self.element = element
+        super().__init__(urdf_path, reason)
+
+
+class UrdfValueError(UrdfError):
+    """A number in the URDF that is malformed, not finite or beyond the loader's sane bounds.
+
+    Attributes:
+        element: Where it is, e.g. ``"joint 'j1' <origin>"``.
+        attribute: The XML attribute (``"xyz"``, ``"rpy"``, ``"lower"``...).
+        value: The attribute's text as written.
+    """
+
+    def __init__(self, urdf_path: Path | str, element: str, attribute: str, value: str, expected: str) -> None:
+        self.element = element
+        self.attribute = attribute
+        self.value = value
+        shown = value if len(value) <= 60 else value[:57] + "..."
+        super().__init__(urdf_path, f"{element} {attribute}={shown!r}: expected {expected}")
+
+
 class UnsupportedJointError(UrdfError):
     """A joint on the chain from the root to ``ee_link`` whose type the chain cannot represent.
 

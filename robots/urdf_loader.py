@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import copy
 import importlib.metadata
+import io
 import os
 import re
 import warnings
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -31,13 +31,14 @@ import trimesh
 import yourdfpy
 
 import fi_core as fc
+from robots import urdf_checks
 from robots.exceptions import (
     MeshNotFoundWarning,
     NoActuatedJointError,
     UnknownLinkError,
     UnsupportedJointError,
     UrdfError,
-    UrdfNotFoundError,
+    UrdfTooLargeError,
 )
 
 SUPPORTED_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
@@ -89,54 +90,40 @@ class ParsedUrdf:
 
 
 def parse_urdf(path: str | os.PathLike) -> ParsedUrdf:
-    """Parse a URDF file (no meshes loaded), resolve its mesh files and check that it is a tree.
+    """Parse a URDF file (no meshes loaded), check it within the loader's budget, resolve its mesh files.
+
+    The checks of :mod:`robots.urdf_checks` run first, on the bytes read once: the file is a regular file
+    of at most ``MAX_URDF_BYTES``, well-formed XML within the element budget, one tree of at most
+    ``MAX_JOINTS`` joints with unique names, and every number finite and within bounds. Only then does
+    yourdfpy parse it (from the same bytes: no second read of a file that may have changed).
 
     Raises:
         UrdfNotFoundError: The file does not exist.
-        UrdfError: Malformed XML (with the parser's message), not a ``<robot>``, or not a tree.
+        UrdfFileError: A directory, a FIFO, a device, or unreadable.
+        UrdfTooLargeError: Beyond a budget (file size, XML elements or depth, joints, mesh bytes).
+        UrdfStructureError: Not one tree (cycle, two parents, missing or duplicate names...).
+        UrdfValueError: A malformed, non-finite or absurd number (named with its element).
+        UrdfError: Malformed XML (with the parser's message), not a ``<robot>``, no link.
     """
     path = Path(path).expanduser().resolve()
-    if not path.is_file():
-        raise UrdfNotFoundError(path, "no such file")
-    # yourdfpy falls back to a recovering parser on broken XML (and may silently drop elements), so
-    # check well-formedness strictly first to report the parser's own message.
+    data = urdf_checks.read_urdf_bytes(path)
+    root = urdf_checks.parse_xml(data, path)
+    root_link, link_names = urdf_checks.check_tree(root, path)
+    urdf_checks.check_numbers(root, path)
     try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as err:
-        raise UrdfError(path, f"malformed XML: {err}") from None
-    if root.tag != "robot":
-        raise UrdfError(path, f"the root element is <{root.tag}>, expected <robot>")
-    if not root.get("name"):
-        raise UrdfError(path, "the <robot> element has no name attribute (the URDF specification requires one)")
-    try:
-        robot = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False).robot
+        robot = yourdfpy.URDF.load(io.BytesIO(data), build_scene_graph=False, load_meshes=False).robot
     except Exception as err:  # yourdfpy raises KeyError/AttributeError/ValueError on bad content
         raise UrdfError(path, f"yourdfpy could not parse it: {type(err).__name__}: {err}") from None
-
-    link_names = tuple(link.name for link in robot.links)
-    if not link_names:
-        raise UrdfError(path, "it defines no link")
-    joint_to_child: dict[str, yourdfpy.Joint] = {}
-    for joint in robot.joints:
-        for role, link in (("parent", joint.parent), ("child", joint.child)):
-            if link not in link_names:
-                raise UrdfError(path, f"joint {joint.name!r} has {role} link {link!r}, which is not defined")
-        if joint.child in joint_to_child:
-            other = joint_to_child[joint.child].name
-            raise UrdfError(path, f"link {joint.child!r} is the child of two joints ({other!r}, {joint.name!r})")
-        joint_to_child[joint.child] = joint
-    roots = [name for name in link_names if name not in joint_to_child]
-    if len(roots) != 1:
-        found = ", ".join(roots) if roots else "none (the joints form a loop)"
-        raise UrdfError(path, f"expected exactly one root link, found {found}")
-
+    if tuple(link.name for link in robot.links) != link_names:  # yourdfpy's recovering parser dropped some
+        raise UrdfError(path, "yourdfpy read other links than the file defines")
+    joint_to_child = {joint.child: joint for joint in robot.joints}
     for joint in robot.joints:
         # Display copies use yourdfpy's FK, which translates prismatic joints by q * axis unnormalised;
         # normalise here so the display moves exactly like the chain.
         if joint.axis is not None and np.linalg.norm(joint.axis) > 0:
             joint.axis = np.asarray(joint.axis, dtype=float) / np.linalg.norm(joint.axis)
     _resolve_visual_meshes(robot, path)
-    return ParsedUrdf(path, robot, roots[0], link_names, joint_to_child)
+    return ParsedUrdf(path, robot, root_link, link_names, joint_to_child)
 
 
 def default_ee_link(parsed: ParsedUrdf) -> str:
@@ -173,9 +160,19 @@ def build_chain(parsed: ParsedUrdf, ee_link: str) -> fc.Chain:
         UnknownLinkError: ``ee_link`` is not a link of the URDF.
         UnsupportedJointError: A floating, planar or mimic joint lies on the chain.
         NoActuatedJointError: The chain has no revolute, continuous or prismatic joint.
+        UrdfTooLargeError: More than ``MAX_CHAIN_JOINTS`` joints on the chain.
         UrdfError: A joint the chain rejects (zero axis, lower > upper, non-rigid origin).
     """
     urdf_joints = parsed.path_to(ee_link)
+    if len(urdf_joints) > urdf_checks.MAX_CHAIN_JOINTS:
+        raise UrdfTooLargeError(
+            parsed.path,
+            "chain joints",
+            len(urdf_joints),
+            urdf_checks.MAX_CHAIN_JOINTS,
+            f"the chain from the root to ee_link {ee_link!r} has {len(urdf_joints)} joints, more than the "
+            f"{urdf_checks.MAX_CHAIN_JOINTS} the loader accepts (choose an ee_link nearer the root)",
+        )
     joints = []
     for j in urdf_joints:
         if j.type not in SUPPORTED_JOINT_TYPES:
@@ -262,19 +259,35 @@ def _package_roots() -> list[Path]:
 
 
 def _resolve_visual_meshes(robot: yourdfpy.Robot, urdf_path: Path) -> None:
-    """Make visual mesh filenames absolute; a missing file warns and becomes a small sphere."""
+    """Make visual mesh filenames absolute; a missing file warns and becomes a small sphere.
+
+    Raises:
+        UrdfTooLargeError: The mesh files add up to more than ``MAX_MESH_BYTES`` (checked from their
+            sizes, before any is read).
+    """
+    total = 0
     for link in robot.links:
         for visual in link.visuals:
             mesh = visual.geometry.mesh if visual.geometry is not None else None
             if mesh is None:
                 continue
             resolved = resolve_mesh_filename(mesh.filename, urdf_path)
-            if not resolved.is_file():
+            if not resolved.is_file():  # also False for a FIFO or a device: never opened
                 problem = f"not found (looked for {resolved})"
             elif resolved.suffix.lower().lstrip(".") not in _mesh_formats():
                 problem = f"in a format trimesh cannot read ({resolved.suffix})"
             else:
                 mesh.filename = str(resolved)
+                total += resolved.stat().st_size
+                if total > urdf_checks.MAX_MESH_BYTES:
+                    raise UrdfTooLargeError(
+                        urdf_path,
+                        "mesh bytes",
+                        total,
+                        urdf_checks.MAX_MESH_BYTES,
+                        f"its visual meshes add up to more than {urdf_checks.MAX_MESH_BYTES / 2**20:g} MiB "
+                        f"(at link {link.name!r}); use simplified meshes",
+                    )
                 continue
             warnings.warn(
                 f"mesh {mesh.filename!r} of link {link.name!r} in {urdf_path} {problem}; "

@@ -72,7 +72,9 @@ def finite_difference_jacobian(model: robots.RobotModel, q: np.ndarray, h: float
 # ---------------------------------------------------------------------- package surface
 def test_all_lists_exactly_the_public_names():
     public = {name for name in dir(robots) if not name.startswith("_")}
-    modules = {"exceptions", "registry", "robot_model", "urdf_loader", "urdf_writer", "zebra_zero", "planar_3r"}
+    modules = {
+        "exceptions", "registry", "robot_model", "urdf_checks", "urdf_loader", "urdf_writer", "zebra_zero", "planar_3r"
+    }  # fmt: skip
     assert set(robots.__all__) == public - modules - {"build_models"}
     for name in robots.__all__:
         assert getattr(robots, name) is not None
@@ -430,7 +432,7 @@ def test_missing_urdf_file(tmp_path):
         (
             '<robot name="x"><link name="a"/><link name="b"/><joint name="j" type="revolute">'
             '<child link="b"/></joint></robot>',
-            r"yourdfpy could not parse it: AttributeError",
+            r'joint \'j\' has no <parent link="..."/>',
         ),
         (
             '<robot name="x"><link name="a"/><link name="b"/><joint name="j" type="revolute"><parent link="a"/>'

@@ -1,7 +1,9 @@
-"""``fi-demo [--robot NAME | --urdf PATH [--ee LINK]] [--host H] [--port P] [--scenario NAME]``.
+"""``fi-demo [--robot NAME | --urdf PATH [--ee LINK]] [--host H] [--port P] [--allow-origin O] [--scenario NAME]``.
 
 Starts the browser demo and prints the URL to open. Ctrl-C stops the server and both threads cleanly. A
-busy port, an unknown robot or a bad URDF prints one line on stderr and exits with status 2 (no traceback).
+bad option (a port out of range, a host that is not an address of this machine, an unknown robot, a bad
+URDF, a busy port) prints one line on stderr and exits with status 2 (no traceback, no usage dump), before
+the server starts.
 """
 
 from __future__ import annotations
@@ -14,13 +16,15 @@ import socket
 import sys
 import threading
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
+from app import cli_args
 from fi_core import FiError
 
 DEFAULT_ROBOT = "ur5"
 """A 6-DoF arm whose shoulder, elbow and wrist singularities are all easy to reach by dragging."""
-EXIT_USAGE = 2
+EXIT_USAGE = cli_args.EXIT_USAGE
 
 
 class DemoError(FiError, RuntimeError):
@@ -31,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     import robots
     from app import targets
 
-    parser = argparse.ArgumentParser(
+    parser = cli_args.OneLineArgumentParser(
         prog="fi-demo",
         description=(
             "Interactive Filtered Inverse (FI) kinematics in the browser: drag a target through singularities "
@@ -41,7 +45,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=(
             "By default the demo is only reachable from this machine (127.0.0.1). To share it on your network "
             "(e.g. a classroom), pass --host 0.0.0.0 and open http://<this machine's address>:PORT from "
-            "another device; anyone who can reach that port can then drive the demo."
+            "another device; anyone who can reach that port can then drive the demo. The browser page is accepted "
+            "only from the address it is served at; --allow-origin adds another (e.g. a proxy's)."
         ),
     )
     group = parser.add_mutually_exclusive_group()
@@ -51,12 +56,35 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME",
         help=f"bundled robot: {', '.join(robots.available())} (default: {DEFAULT_ROBOT})",
     )
-    group.add_argument("--urdf", default=None, metavar="PATH", help="load your own URDF file instead")
-    parser.add_argument("--ee", default=None, metavar="LINK", help="end-effector link of --urdf (default: last link)")
-    parser.add_argument(
-        "--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1; 0.0.0.0 shares it)"
+    group.add_argument(
+        "--urdf",
+        default=None,
+        metavar="PATH",
+        help=f"load your own URDF file instead (at most {robots.MAX_URDF_BYTES // 2**20} MiB, "
+        f"{robots.MAX_JOINTS} joints, {robots.MAX_CHAIN_JOINTS} on the chain to the end effector)",
     )
-    parser.add_argument("--port", type=int, default=8080, help="port to listen on (default 8080; 0 picks a free one)")
+    parser.add_argument(
+        "--ee", default=None, metavar="LINK", help="end-effector link of --urdf (default: its tool link or last link)"
+    )
+    parser.add_argument(
+        "--host",
+        type=cli_args.host,
+        default="127.0.0.1",
+        help="address of this machine to listen on (default 127.0.0.1; 0.0.0.0 shares it on every interface)",
+    )
+    parser.add_argument(
+        "--port", type=cli_args.port, default=8080, help="port to listen on, 0-65535 (default 8080; 0 picks a free one)"
+    )
+    parser.add_argument(
+        "--allow-origin",
+        dest="allowed_origins",
+        action="append",
+        type=cli_args.origin,
+        default=None,
+        metavar="ORIGIN",
+        help="also accept the browser page from ORIGIN, e.g. http://192.168.1.5:8080 (http or https, host, "
+        "optional port, no path); repeatable",
+    )
     parser.add_argument(
         "--scenario",
         default=None,
@@ -74,20 +102,41 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def check_port_free(host: str, port: int) -> None:
-    """Raise :class:`DemoError` if ``host:port`` cannot be listened on (viser would silently take the next one)."""
-    if port == 0:
-        return
-    family = socket.AF_INET6 if ":" in host else socket.AF_INET
-    with socket.socket(family, socket.SOCK_STREAM) as sock:
-        # Same option as the server's own listener, so a port in TIME_WAIT is not reported as busy.
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            sock.bind((host, port))
-        except OSError as exc:
-            if exc.errno == errno.EADDRINUSE:
-                raise DemoError(f"port {port} on {host} is already in use (choose another one with --port)") from None
-            raise DemoError(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from None
+def check_listen(host: str, port: int) -> None:
+    """Raise :class:`DemoError` unless ``host:port`` can be listened on, before viser tries.
+
+    viser retries a failed bind on the next 1,000 ports and then waits forever without a word, so a host
+    that does not resolve, is not an address of this machine, or a busy port must be caught here: every
+    address ``host`` resolves to is bound once, as the server will bind it.
+    """
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except (OSError, UnicodeError) as exc:  # gaierror, or the IDNA codec on an over-long label
+        reason = getattr(exc, "strerror", None) or str(exc)
+        hint = " (write an IPv6 address without brackets, e.g. ::1)" if host.startswith("[") else ""
+        raise DemoError(
+            f"invalid --host {host!r}: it does not resolve ({reason}){hint}; use 127.0.0.1 (this machine only) "
+            "or 0.0.0.0 to share on every interface"
+        ) from None
+    for family, kind, proto, _, address in infos:
+        with socket.socket(family, kind, proto) as sock:
+            # Same options as the server's own listener, so a port in TIME_WAIT is not reported as busy.
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            if family == socket.AF_INET6:
+                sock.setsockopt(socket.IPPROTO_IPV6, socket.IPV6_V6ONLY, 1)
+            try:
+                sock.bind(address)
+            except OSError as exc:
+                if exc.errno == errno.EADDRINUSE:
+                    raise DemoError(
+                        f"port {port} on {host} is already in use (choose another one with --port)"
+                    ) from None
+                if exc.errno == errno.EADDRNOTAVAIL:
+                    raise DemoError(
+                        f"invalid --host {host!r}: {address[0]} is not an address of this machine; use 127.0.0.1 "
+                        "(this machine only) or 0.0.0.0 to share on every interface"
+                    ) from None
+                raise DemoError(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from None
 
 
 def parse_ghosts(text: str) -> tuple[str, ...]:
@@ -96,7 +145,7 @@ def parse_ghosts(text: str) -> tuple[str, ...]:
     if text.strip() == "none":
         return ()
     names = tuple(dict.fromkeys(s.strip() for s in text.split(",") if s.strip()))
-    for name in names:
+    for name in names or ("",):
         if name not in GHOST_METHODS:
             raise DemoError(f"invalid --ghosts {text!r}: expected 'none' or a comma list of {', '.join(GHOST_METHODS)}")
     return names
@@ -111,19 +160,17 @@ def urls(host: str, port: int) -> list[str]:
 
 
 def start(args: argparse.Namespace) -> tuple[Any, Any]:
-    """Load the robot, check the port, build the server and the demo; returns ``(server, demo)`` (started).
+    """Load the robot, check host and port, build the server and the demo; returns ``(server, demo)`` (started).
 
     Raises:
-        DemoError: bad robot or URDF, busy port, bad options.
+        DemoError: bad robot or URDF, a host or port that cannot be listened on, bad options.
     """
     import robots
     from app.commands import SetTargetSource
     from app.demo import Demo
     from app.runner import Runner
 
-    if args.ee is not None and args.urdf is None:
-        raise DemoError("--ee needs --urdf (bundled robots have their end-effector set)")
-    source = (args.urdf, args.ee) if args.urdf is not None else (args.robot or DEFAULT_ROBOT, None)
+    source = model_source(args)
     try:
         model = robots.load(source[0], ee_link=source[1])
     except FiError as exc:
@@ -139,14 +186,8 @@ def start(args: argparse.Namespace) -> tuple[Any, Any]:
             )
         runner.submit(SetTargetSource(args.scenario))
         runner.process_pending()
-    check_port_free(args.host, args.port)
-
-    import viser
-
-    server = viser.ViserServer(host=args.host, port=args.port, verbose=False)
-    if args.port != 0 and server.get_port() != args.port:  # lost a race for the port
-        server.stop()
-        raise DemoError(f"port {args.port} on {args.host} is already in use (choose another one with --port)")
+    check_listen(args.host, args.port)
+    server = open_server(args.host, args.port, tuple(args.allowed_origins or ()))
     choices: dict[str, tuple[str, str | None]] = {name: (name, None) for name in robots.available()}
     if args.urdf is not None:
         choices = {f"{model.name} (your URDF)": source, **choices}
@@ -156,10 +197,52 @@ def start(args: argparse.Namespace) -> tuple[Any, Any]:
     return server, demo
 
 
+def model_source(args: argparse.Namespace) -> tuple[str, str | None]:
+    """``(bundled name or absolute URDF path, ee_link)`` from ``--robot``/``--urdf``/``--ee``.
+
+    Raises:
+        DemoError: ``--ee`` without ``--urdf``, or an empty ``--urdf`` (an empty ``--robot`` is left to
+            ``robots.load``, which lists the robots).
+    """
+    if args.ee is not None and args.urdf is None:
+        raise DemoError("--ee needs --urdf (bundled robots have their end-effector set)")
+    if args.urdf is None:
+        return (DEFAULT_ROBOT if args.robot is None else args.robot), None
+    if not args.urdf.strip():
+        raise DemoError("--urdf '' is empty: expected the path of a .urdf file")
+    # Absolute, so that the robot menu reloads the same file, and never mistaken for a bundled name.
+    return str(Path(args.urdf).expanduser().absolute()), args.ee
+
+
+def open_server(host: str, port: int, allowed_origins: tuple[str, ...]) -> Any:
+    """The ``viser.ViserServer`` on ``host:port`` (checked by :func:`check_listen` first).
+
+    Args:
+        host: Address of this machine to listen on.
+        port: 0..65535, 0 for any free port.
+        allowed_origins: ``--allow-origin`` values, normalised ``scheme://host[:port]``: browser origins to
+            accept besides the server's own. Not enforced yet: the websocket origin check (issue 11, item
+            2, written separately) is installed here and consumes it.
+
+    Raises:
+        DemoError: the port was taken between the check and the bind.
+    """
+    import viser
+
+    server = viser.ViserServer(host=host, port=port, verbose=False)
+    if port != 0 and server.get_port() != port:  # lost a race for the port
+        server.stop()
+        raise DemoError(f"port {port} on {host} is already in use (choose another one with --port)")
+    return server
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the demo until Ctrl-C; returns the exit status."""
     logging.basicConfig(level=logging.WARNING, format="fi-demo: %(levelname)s: %(message)s")
-    args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    try:
+        args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    except SystemExit as exc:  # --help (0) or a bad option (2), already printed as one line
+        return int(exc.code or 0)
     try:
         server, demo = start(args)
     except DemoError as exc:

@@ -26,9 +26,7 @@ def run_main(argv, capsys):
 
 
 def test_help_says_how_to_share_on_a_network(capsys):
-    with pytest.raises(SystemExit) as exc:
-        server.main(["--help"])
-    assert exc.value.code == 0
+    assert server.main(["--help"]) == 0
     text = capsys.readouterr().out
     assert "--host 0.0.0.0" in text and "127.0.0.1" in text and "ur5" in text and "--scenario" in text
 

@@ -88,6 +88,18 @@ CORPUS = [
         r"joints 'j\d', 'j\d' form a cycle \((a -> b -> a|b -> a -> b)\); the root link 'root' does not reach them",
     ),
     (
+        "cycle_with_a_leaf",  # the leaf c hangs below the cycle: finding its chain looped forever, memory growing
+        robot(
+            joint("j0", "root", "x"),
+            joint("j1", "a", "b"),
+            joint("j2", "b", "a"),
+            joint("j3", "b", "c"),
+            links=("root", "x", "a", "b", "c"),
+        ),
+        robots.UrdfStructureError,
+        r"joints 'j\d', 'j\d' form a cycle \((a -> b -> a|b -> a -> b)\); the root link 'root' does not reach them",
+    ),
+    (
         "cycle_into_the_tree",  # root -> a -> b -> a: a has two parents
         robot(joint("j0", "root", "a"), joint("j1", "a", "b"), joint("j2", "b", "a"), links=("root", "a", "b")),
         robots.UrdfStructureError,

@@ -16,10 +16,12 @@ says so (``diverged``, ``stopped_at``); everything computed up to then is report
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import math
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 import fi_core as fc
+from app.cli_args import EXIT_USAGE, OneLineArgumentParser
 from app.paper import cases as cases_mod
 from app.paper.cases import TRANSIENT, CaseSetup, RunSpec
 
@@ -349,13 +352,17 @@ def _g(x) -> str:
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
+    parser = OneLineArgumentParser(
         prog="fi-demo reproduce",
         description="Reproduce the case studies of section 6 of the FI paper headless: CSV data, PNG figures "
         "and summary.json.",
     )
     parser.add_argument("case", nargs="?", default="all", help="case1, case2, case3, case4 or all (default: all)")
-    parser.add_argument("--out", default=DEFAULT_OUT, help=f"output directory (default: ./{DEFAULT_OUT})")
+    parser.add_argument(
+        "--out",
+        default=DEFAULT_OUT,
+        help=f"output directory, created if missing, files in it overwritten (default: ./{DEFAULT_OUT})",
+    )
     parser.add_argument(
         "--units",
         default=None,
@@ -367,8 +374,60 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
+class OutputDirError(fc.FiError, ValueError):
+    """``--out`` cannot hold the results (empty, a file, under a file, not writable)."""
+
+    def __init__(self, out: str, problem: str) -> None:
+        self.out = out
+        super().__init__(f"--out {out!r} {problem}")
+
+
+def prepare_output_dir(text: str) -> Path:
+    """Create the ``--out`` directory (and missing parents) and check a file can be written in it.
+
+    Runs before any simulation, so a bad ``--out`` fails at once; on failure, the directories it created
+    are removed again (nothing is left half-written).
+
+    Raises:
+        OutputDirError: ``text`` is empty, an existing non-directory, under a file, or not writable.
+    """
+    if not text.strip():
+        raise OutputDirError(text, f"is empty: give a directory (default ./{DEFAULT_OUT})")
+    out = Path(text).expanduser()
+    created: list[Path] = []
+    try:
+        for directory in [*reversed(out.parents), out]:
+            if directory.is_dir():
+                continue
+            if directory == out and (directory.exists() or directory.is_symlink()):
+                raise OutputDirError(text, "exists and is not a directory")
+            if directory.exists() or directory.is_symlink():
+                raise OutputDirError(text, f"is under {str(directory)!r}, which is not a directory")
+            directory.mkdir()
+            created.append(directory)
+        with tempfile.TemporaryFile(dir=out, prefix=".fi-write-check-") as probe:
+            probe.write(b"ok")
+    except OSError as exc:
+        _remove(created)
+        raise OutputDirError(text, f"cannot be written: {exc.strerror or exc}") from None
+    except OutputDirError:
+        _remove(created)
+        raise
+    return out
+
+
+def _remove(directories: list[Path]) -> None:
+    for directory in reversed(directories):
+        with contextlib.suppress(OSError):
+            directory.rmdir()
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``fi-demo reproduce``; returns the exit code (2 for a bad case name)."""
+    """Entry point of ``fi-demo reproduce``; returns the exit code.
+
+    2 for a bad argument (case name, ``--out``...), printed as one line before any run starts; 1 if
+    writing the results fails midway.
+    """
     try:
         args = parse_args(list(sys.argv[1:] if argv is None else argv))
     except SystemExit as exc:  # argparse: --help (0) or a usage error (2), already printed
@@ -379,10 +438,22 @@ def main(argv: list[str] | None = None) -> int:
             f"fi-demo reproduce: error: unknown case {args.case!r}; expected one of {', '.join(valid)}",
             file=sys.stderr,
         )
-        return 2
+        return EXIT_USAGE
+    try:
+        out = prepare_output_dir(args.out)
+    except OutputDirError as exc:
+        print(f"fi-demo reproduce: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     names = list(cases_mod.CASES) if args.case == "all" else [args.case]
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        _reproduce(names, args, out)
+    except OSError as exc:  # e.g. the disk filled up while writing
+        print(f"fi-demo reproduce: error: writing into {str(out)!r} failed: {exc.strerror or exc}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _reproduce(names: list[str], args: argparse.Namespace, out: Path) -> None:
     total = time.perf_counter()
     records = []
     for name in names:
@@ -397,7 +468,6 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{name} figure {path}")
     (out / "summary.json").write_text(json.dumps(records, indent=2) + "\n")
     print(f"wrote {len(records)} runs to {out}/ (summary.json) in {time.perf_counter() - total:.1f} s")
-    return 0
 
 
 def _position_rows(params) -> int:

@@ -1,6 +1,6 @@
 """The ``fi-demo`` command line.
 
-``fi-demo [--robot NAME | --urdf PATH [--ee LINK]] [--host H] [--port P]`` starts the browser demo,
+``fi-demo [--robot NAME | --urdf PATH [--ee LINK]] [--host H] [--port P] [--allow-origin O]`` starts the demo,
 ``fi-demo robots`` lists the bundled robots and ``fi-demo reproduce CASE`` regenerates the paper's figures.
 """
 

@@ -183,8 +183,8 @@ def load(name_or_path: str | os.PathLike, ee_link: str | None = None) -> RobotMo
     Budget: every file is checked against the caps of :mod:`robots.urdf_checks` before anything big
     is built (at most 4 MiB, 20,000 XML elements, 256 joints in the file, 64 joints on the chain,
     128 MiB of visual meshes, and finite numbers within stated bounds), so a load takes at most about
-    0.15 s and 10 MB whatever the file (measured: a 4 MiB file with 256 joints 50 ms and +8 MB RSS, 17,000
-    XML elements 0.15 s); a bundled arm loads in 5-20 ms. The meshes themselves
+    0.2 s and 35 MB whatever the file (``benchmarks/urdf_load_budget.py``: a 4 MiB file with 256 joints
+    0.15 s and +32 MB peak RSS, a 64-joint chain 45 ms); a bundled arm loads in about 10 ms. The meshes themselves
     are read later, by :meth:`RobotModel.new_urdf` (for the Panda about 0.4 s).
 
     Threads: ``load`` keeps no state between calls (the only caches are read-only look-ups of installed

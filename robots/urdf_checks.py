@@ -3,7 +3,7 @@
 Every check here is linear in the size of the file and runs before yourdfpy sees it, so before any
 scene graph, mesh or chain exists; a file that fails gets one :class:`~robots.exceptions.UrdfError`
 naming the element. With the caps below, loading any file is bounded by construction (at most about
-0.15 s and 10 MB for the largest accepted files; see ``robots.load``).
+0.2 s and 35 MB for the largest accepted files; see ``robots.load``).
 
 The bounds are far beyond any real arm (the bundled URDFs are 2-15 kB with at most 12 joints and 242
 XML elements) and far below what breaks the app: 2,000 joints took 2.7 GB and ran 250 times slower

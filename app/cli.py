@@ -16,6 +16,10 @@ def main(argv: list[str] | None = None) -> int:
         from app.paper import reproduce
 
         return reproduce.main(argv[1:])
+    if argv and argv[0] == "sweep":
+        from app.sweep import cli as sweep_cli
+
+        return sweep_cli.main(argv[1:])
     if argv and argv[0] == "robots":
         import robots
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -224,7 +225,9 @@ def log_axis(name: str, current: float, points: int, span: float = DEFAULT_SPAN)
     )
     if points == 1:
         return np.array([current])
-    return np.geomspace(current / span, min(current * span, spec.high), int(points))
+    # Exponents about the current value, so that an odd axis holds it exactly (10**0 = 1).
+    top = math.log10(min(current * span, spec.high) / current)
+    return current * 10.0 ** np.linspace(-math.log10(span), top, int(points))
 
 
 def make_grid(

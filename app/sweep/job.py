@@ -1,0 +1,186 @@
+"""A sweep in a worker process, so that the live simulation keeps real time: progress, cancel and the result.
+
+The browser's side (any one thread) starts a :class:`SweepJob`, calls :meth:`SweepJob.poll` a few times a
+second to read the latest :class:`Progress`, may :meth:`SweepJob.cancel`, and takes the
+:class:`~app.sweep.engine.SweepResult` (plain arrays, axis values, units and the best cell) once
+:attr:`SweepJob.state` is "done". The worker is a separate process started with the "spawn" context by
+default: the app runs threads, and forking a threaded process is unsafe. It streams messages over a queue:
+``("progress", fraction, message)``, then one of ``("result", SweepResult)``, ``("cancelled",)``,
+``("error", text)``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import queue as queue_mod
+import threading
+import time
+from dataclasses import dataclass
+
+import fi_core as fc
+from app.sweep.engine import SweepCancelledError, SweepResult
+from app.sweep.grid import Grid
+from app.sweep.scenario import Scenario
+from fi_core.validation import check_choice
+
+CONTEXTS = ("spawn", "forkserver")
+"""Start methods allowed for the worker (never "fork": the app has threads)."""
+STATES = ("running", "done", "cancelled", "failed")
+PROGRESS_PERIOD = 0.05
+"""Seconds between two progress messages of the worker (the engine reports more often)."""
+
+
+class SweepJobError(fc.FiError, RuntimeError):
+    """The worker failed (an exception in the sweep, or the process died); the message says why."""
+
+
+@dataclass(frozen=True)
+class Progress:
+    """The latest progress of a job."""
+
+    fraction: float
+    """Done, in [0, 1]."""
+    message: str
+    """E.g. "36/144 cells, t = 4.20 s"."""
+
+
+def _work(scenario: Scenario, grid: Grid, out, cancel) -> None:
+    """The worker process's body: run the sweep, stream progress, send the outcome."""
+    from app.sweep.engine import run_sweep
+
+    last = [0.0]
+
+    def progress(fraction: float, message: str) -> None:
+        now = time.monotonic()
+        if now - last[0] >= PROGRESS_PERIOD or fraction >= 1.0:
+            last[0] = now
+            out.put(("progress", fraction, message))
+
+    try:
+        result = run_sweep(scenario, grid, progress, cancel)
+    except SweepCancelledError:
+        out.put(("cancelled",))
+    except Exception as exc:  # the parent reports it; the worker must not die silently
+        out.put(("error", f"{type(exc).__name__}: {exc}"))
+    else:
+        out.put(("result", result))
+
+
+class SweepJob:
+    """One sweep running in a worker process.
+
+    Args:
+        scenario: What to run (must pickle: a chain, parameters and a reference).
+        grid: The gains and their values.
+        context: Start method, one of :data:`CONTEXTS`.
+
+    Raises:
+        fi_core.InvalidParameterError: unknown context.
+    """
+
+    def __init__(self, scenario: Scenario, grid: Grid, context: str = "spawn") -> None:
+        check_choice("start method", context, CONTEXTS)
+        ctx = mp.get_context(context)
+        self._queue = ctx.Queue()
+        self._cancel = ctx.Event()
+        self._process = ctx.Process(
+            target=_work, args=(scenario, grid, self._queue, self._cancel), name="fi-demo-sweep", daemon=True
+        )
+        self._lock = threading.Lock()
+        self._state = "running"
+        self._progress = Progress(0.0, "starting the worker")
+        self._result: SweepResult | None = None
+        self._error: str | None = None
+        self._process.start()
+
+    # ------------------------------------------------------------------ reading
+    @property
+    def state(self) -> str:
+        """One of :data:`STATES` (as of the last :meth:`poll` or :meth:`wait`)."""
+        return self._state
+
+    @property
+    def progress(self) -> Progress:
+        """The latest progress received (as of the last :meth:`poll` or :meth:`wait`)."""
+        return self._progress
+
+    def poll(self) -> Progress:
+        """Read every message the worker sent so far (never blocks); returns the latest progress."""
+        self._drain(0.0)
+        return self._progress
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Block until the job has finished (done, cancelled or failed) or ``timeout`` s passed.
+
+        Returns:
+            True when it has finished.
+        """
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while self._state == "running":
+            remaining = 0.1 if deadline is None else min(0.1, deadline - time.monotonic())
+            if remaining <= 0:
+                return False
+            self._drain(remaining)
+        self._process.join(timeout=5.0)
+        return True
+
+    def result(self, timeout: float | None = None) -> SweepResult:
+        """The sweep's result, waiting up to ``timeout`` s for it.
+
+        Raises:
+            SweepCancelledError: the job was cancelled.
+            SweepJobError: the worker failed, or the result is not there within the timeout.
+        """
+        if not self.wait(timeout):
+            raise SweepJobError(f"sweep still running after {timeout} s ({self._progress.message})")
+        if self._state == "cancelled":
+            raise SweepCancelledError("sweep cancelled")
+        if self._state == "failed":
+            raise SweepJobError(f"sweep failed: {self._error}")
+        if self._result is None:  # not reachable: "done" is set together with the result
+            raise SweepJobError("sweep finished without a result")
+        return self._result
+
+    # ------------------------------------------------------------------ control
+    def cancel(self) -> None:
+        """Ask the worker to stop; it does within a few hundred simulated steps (see :meth:`wait`)."""
+        self._cancel.set()
+
+    def close(self, timeout: float = 2.0) -> None:
+        """Cancel if still running, wait up to ``timeout`` s, then terminate the worker if it is still alive."""
+        if self._state == "running":
+            self.cancel()
+            self.wait(timeout)
+        if self._process.is_alive():
+            self._process.terminate()
+            self._process.join(timeout=timeout)
+            if self._state == "running":
+                self._state, self._error = "failed", "worker terminated"
+
+    # ------------------------------------------------------------------ internals
+    def _drain(self, timeout: float) -> None:
+        with self._lock:
+            block = timeout > 0
+            while self._state == "running":
+                try:
+                    message = self._queue.get(block, timeout) if block else self._queue.get_nowait()
+                except queue_mod.Empty:
+                    if not self._process.is_alive() and self._queue.empty():
+                        self._state = "failed"
+                        self._error = f"the worker exited (code {self._process.exitcode}) without a result"
+                    return
+                block = False  # after the first message, take only what is already there
+                self._handle(message)
+
+    def _handle(self, message: tuple) -> None:
+        kind = message[0]
+        if kind == "progress":
+            self._progress = Progress(float(message[1]), str(message[2]))
+        elif kind == "result":
+            self._result = message[1]
+            self._progress = Progress(1.0, self._progress.message)
+            self._state = "done"
+        elif kind == "cancelled":
+            self._state = "cancelled"
+        else:
+            self._state, self._error = "failed", str(message[1])

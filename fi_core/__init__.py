@@ -16,6 +16,7 @@ from fi_core.control import (
     singular_values,
     transpose_control,
 )
+from fi_core.control_points import CONTROL_POINT_MODES, ControlPoints, make_control_points
 from fi_core.exceptions import FiError, InvalidParameterError, NumericalError, ShapeError
 from fi_core.filtered_inverse import (
     GAMMA_MAX,
@@ -29,18 +30,12 @@ from fi_core.filtered_inverse import (
 )
 from fi_core.obstacle import Obstacle, distance_to_center
 from fi_core.obstacle import objective as obstacle_objective
+from fi_core.params import LAMBDA_MAX, METHODS, SimulationParams
+from fi_core.point_kinematics import PointKinematics
 from fi_core.reference import Blend, Circle, Line, Reference, ReferenceSample, StaticPose
-from fi_core.simulation import (
-    CONTROL_POINT_MODES,
-    LAMBDA_MAX,
-    METHODS,
-    ControlPoints,
-    Simulation,
-    SimulationParams,
-    Snapshot,
-    make_control_points,
-)
-from fi_core.task import TASKS, command, orientation_error, pose_command, position_error
+from fi_core.simulation import Simulation
+from fi_core.snapshot import Snapshot
+from fi_core.task import TASKS, command, compute_task, gain_rows, orientation_error, pose_command, position_error
 
 __all__ = [
     "CONTROL_POINT_MODES",
@@ -63,6 +58,7 @@ __all__ = [
     "Line",
     "NumericalError",
     "Obstacle",
+    "PointKinematics",
     "Reference",
     "ReferenceSample",
     "ShapeError",
@@ -71,9 +67,11 @@ __all__ = [
     "Snapshot",
     "StaticPose",
     "command",
+    "compute_task",
     "distance_to_center",
     "dls_control",
     "dls_damping",
+    "gain_rows",
     "integrate_theta",
     "left_residual",
     "make_control_points",

@@ -252,28 +252,29 @@ class Chain:
             The moved frame of every actuated joint and of every link, in world coordinates.
         """
         q = np.asarray(q, dtype=float)
+        return ChainState(self, q, self._joint_frames(q))
+
+    def _joint_frames(self, q: np.ndarray) -> np.ndarray:
+        """(..., n, 4, 4) moved frames of the actuated joints, for a float array q (..., n)."""
         n = self.n_dof
         # All local transforms in one product: local_k = O_k + sin(q_k) O_k Z1 + (1 - cos(q_k)) O_k Z2
         # (+ q_k O_k Tz for prismatic joints), written as a linear map of [sin q, cos q (, q)].
         args = (np.sin(q), np.cos(q), q) if self._has_prismatic else (np.sin(q), np.cos(q))
         if q.ndim == 1:
-            local = (np.concatenate(args).dot(self._basis) + self._basis0).reshape(n, 4, 4)
-        else:
-            local = (np.concatenate(args, axis=-1) @ self._basis + self._basis0).reshape(q.shape[:-1] + (n, 4, 4))
-        if q.ndim == 1:
-            # Cumulative products T_k = local_0 ... local_k by a parallel prefix scan: ceil(log2 n) stacked
-            # products instead of n - 1 sequential ones (call overhead dominates for one robot).
-            step = 1
-            while step < n:
-                local[step:] = local[:-step] @ local[step:]
-                step *= 2
-            return ChainState(self, q, local)
+            # Cumulative products T_k = local_0 ... local_k: n - 1 ndarray.dot calls on 4 x 4 matrices are
+            # cheaper than a log2(n) parallel scan of stacked products (call overhead dominates).
+            local = list((np.concatenate(args).dot(self._basis) + self._basis0).reshape(n, 4, 4))
+            T = local[0]
+            for k in range(1, n):
+                T = local[k] = T.dot(local[k])
+            return np.array(local)
+        local = (np.concatenate(args, axis=-1) @ self._basis + self._basis0).reshape(q.shape[:-1] + (n, 4, 4))
         # A batch: the flops dominate, and the sequential product does the fewest.
         frames = np.empty_like(local)
         frames[..., 0, :, :] = local[..., 0, :, :]
         for k in range(1, n):
             np.matmul(frames[..., k - 1, :, :], local[..., k, :, :], out=frames[..., k, :, :])
-        return ChainState(self, q, frames)
+        return frames
 
     def point_kinematics(
         self, state: ChainState, link: int, point: np.ndarray | None = None

@@ -97,61 +97,87 @@ def _theta_dot(theta: np.ndarray, K: np.ndarray, gamma: float | np.ndarray, law:
     return -(gamma @ term if _is_matrix(gamma) else gamma * term)
 
 
-_CACHE: dict[tuple, np.ndarray] = {}
+class _Constants:
+    """Read-only identity matrices of sizes k and 2k and the augmented template (built once per k)."""
+
+    __slots__ = ("augmented", "eye", "eye2", "eye2k", "eye2k2", "eye2k6", "eye6")
+
+    def __init__(self, k: int) -> None:
+        self.eye = np.eye(k)
+        self.eye2 = self.eye / 2.0
+        self.eye6 = self.eye / 6.0
+        self.eye2k = np.eye(2 * k)
+        self.eye2k2 = self.eye2k / 2.0
+        self.eye2k6 = self.eye2k / 6.0
+        self.augmented = np.zeros((2 * k, 2 * k))  # [[P, 0], [-I, 0]] once P is written in, times -h
+        self.augmented[k:, :k] = -self.eye
+        for a in (self.eye, self.eye2, self.eye6, self.eye2k, self.eye2k2, self.eye2k6, self.augmented):
+            a.setflags(write=False)
 
 
-def _const(kind: str, k: int) -> np.ndarray:
-    # Cached read-only constants: building them costs as much as a small product in the hot loop.
-    key = (kind, k)
-    if key not in _CACHE:
-        if kind == "eye":
-            value = np.eye(k)
-        elif kind == "eye/6":
-            value = np.eye(k) / 6.0
-        elif kind == "eye/2":
-            value = np.eye(k) / 2.0
-        else:
-            raise KeyError(kind)
-        value.setflags(write=False)
-        _CACHE[key] = value
-    return _CACHE[key]
+_CONSTANTS: dict[int, _Constants] = {}
+
+
+def _constants(k: int) -> _Constants:
+    # Cached: building them costs as much as a small product in the hot loop.
+    found = _CONSTANTS.get(k)
+    if found is None:
+        found = _CONSTANTS[k] = _Constants(k)
+    return found
 
 
 def _eye(k: int) -> np.ndarray:
-    return _const("eye", k)
+    return _constants(k).eye
 
 
 _MIN_SQUARINGS = 8  # with the degree-4 base, >= 8 squarings keep every mode exact to ~5e-11
 _THETA_MAX = 2.0  # largest ||h P|| at the scaled step (|Taylor_4(e^-x)| < 1 there, so squaring is stable)
 
 
-def _exp_blocks(P: np.ndarray, c: float, norm_bound: float) -> tuple[np.ndarray, np.ndarray]:
-    """``F = exp(-c P)`` and ``G = c phi1(-c P)`` for symmetric PSD P (..., k, k), see the module docstring."""
+def _squarings(y: float) -> int:
+    """Squarings for the stiffest mode ``y = c ||K||_F^2`` (see the module docstring)."""
+    return max(_MIN_SQUARINGS, math.ceil(math.log2(y / _THETA_MAX)) if y > _THETA_MAX else 0)
+
+
+def _exp_blocks(P: np.ndarray, c: float | np.ndarray, y: float) -> tuple[np.ndarray, np.ndarray]:
+    """``F = exp(-c P)`` and ``G = c phi1(-c P)`` for symmetric PSD P (..., k, k), see the module docstring.
+
+    ``c`` is a scalar or, over a batch, an array (...) of per-element ``gamma dt``; ``y`` bounds the
+    stiffness ``c ||P||`` of every element (it fixes the common number of squarings).
+    """
     k = P.shape[-1]
-    batch = P.shape[:-2]
-    y = c * norm_bound
-    s = max(_MIN_SQUARINGS, math.ceil(math.log2(y / _THETA_MAX)) if y > _THETA_MAX else 0)
-    h = c / 2.0**s
-    eye, eye6, eye2 = _eye(k), _const("eye/6", k), _const("eye/2", k)
-    X = P * (-h)
-    if not batch:  # the single-robot hot path, with ndarray.dot
-        phi = X.dot(X.dot(X * (1.0 / 24.0) + eye6) + eye2) + eye  # phi1(X) to degree 3 (Horner)
-        M = np.zeros((2 * k, 2 * k))
-        M[:k, :k] = X.dot(phi)  # exp(X) - I = X phi1(X)
-        M[k:, :k] = phi * h
-        M.ravel()[:: 2 * k + 1] += 1.0  # + I on the whole diagonal
+    s = _squarings(y)
+    cst = _constants(k)
+    if P.ndim == 2:  # the single-robot hot path: few calls (each costs more than its flops on tiny matrices)
+        # Horner on the augmented A = [[X, 0], [h I, 0]], X = -h P: its degree-4 Taylor polynomial is
+        # [[T4(X), 0], [h phi1_3(X), I]] (A^j = [[X^j, 0], [h X^(j-1), 0]]), built in 8 (2k x 2k) calls.
+        h = math.ldexp(c, -s)
+        A = cst.augmented.copy()  # [[0, 0], [-I, 0]]
+        A[:k, :k] = P
+        A *= -h
+        eye = cst.eye2k
+        M = A.dot(A.dot(A.dot(A * (1.0 / 24.0) + cst.eye2k6) + cst.eye2k2) + eye) + eye
         for _ in range(s):
             M = M.dot(M)  # M(2h) = M(h)^2: F <- F^2, G <- G (I + F)
         return M[:k, :k], M[k:, :k]
     # A batch: flops matter more than calls, so square only the non-trivial blocks, stacked [F; G]:
     # [F; G] @ F = [F^2; G F], then G += G F (a third of the flops of the full (2k, 2k) square).
-    phi = X @ (X @ (X * (1.0 / 24.0) + eye6) + eye2) + eye
-    FG = np.concatenate((X @ phi + eye, phi * h), axis=-2)
+    h = np.ldexp(np.asarray(c, dtype=float), -s)[..., None, None]  # (..., 1, 1) or a scalar
+    X = P * -h
+    phi = X @ (X @ (X * (1.0 / 24.0) + cst.eye6) + cst.eye2) + cst.eye
+    FG = np.concatenate((X @ phi + cst.eye, phi * h), axis=-2)
     for _ in range(s):
         nxt = FG @ FG[..., :k, :]
         nxt[..., k:, :] += FG[..., k:, :]
         FG = nxt
     return FG[..., :k, :], FG[..., k:, :]
+
+
+def _gain_array(gamma: np.ndarray, batch: tuple[int, ...]) -> np.ndarray:
+    # Per-element scalar gains (B,) over the leading batch axis of K (..., m, n).
+    if not batch or gamma.shape[0] != batch[0]:
+        raise ShapeError("gamma", gamma.shape, f"({batch[0] if batch else 'B'},) over the batch axis of K {batch}")
+    return gamma.reshape(gamma.shape + (1,) * (len(batch) - 1))
 
 
 def integrate_theta(
@@ -167,13 +193,19 @@ def integrate_theta(
     Args:
         theta: (..., n, m) estimate at the start of the step.
         K: (..., m, n) matrix, held constant over the step.
-        gamma: Positive scalar or (n, n) SPD gain (validated by the caller, e.g. :class:`FilteredInverse`).
+        gamma: The update gain (validated by the caller, e.g. :class:`FilteredInverse`): a positive scalar
+            (Gamma = gamma I), an (n, n) SPD matrix, or a 1-D array (B,) of positive scalars, one per
+            element of the leading batch axis of K (B, ..., m, n) (a gain sweep).
         dt: Step, seconds (> 0).
         law: "composite", "right" or "left".
         integrator: "auto", "exact" or "euler".
 
     Returns:
         (..., n, m) Theta at the end of the step (a new array).
+
+    Raises:
+        InvalidParameterError: unknown law or integrator; a stiffness beyond ``MAX_STIFFNESS``, or Euler
+            sub-steps beyond ``MAX_EULER_SUBSTEPS``. ShapeError: per-element gains not matching K's batch.
     """
     if law not in LAWS:
         check_choice("law", law, LAWS)
@@ -181,43 +213,88 @@ def integrate_theta(
         check_choice("integrator", integrator, INTEGRATORS)
     K = np.asarray(K, dtype=float)
     theta = np.asarray(theta, dtype=float)
-    m, n = K.shape[-2], K.shape[-1]
+    single = K.ndim == 2 and theta.ndim == 2
+    if single and not isinstance(gamma, np.ndarray):
+        return integrate_scalar_single(theta, K, float(gamma), dt, law, integrator)
     # ||K||_F^2 >= sigma_max^2: a cheap, safe bound on the stiffness (the largest over a batch).
-    bound = float(np.vdot(K, K)) if K.ndim == 2 else float(np.max(np.sum(K * K, axis=(-2, -1)), initial=0.0))
+    bound = float(np.vdot(K, K)) if single else np.sum(K * K, axis=(-2, -1))
     if _is_matrix(gamma):
-        gnorm = float(np.max(np.sum(np.abs(gamma), axis=-1)))  # ||Gamma||_2 <= ||Gamma||_inf
-        n_sub = math.ceil(2.0 * gnorm * dt * bound)
-        if n_sub > MAX_EULER_SUBSTEPS:
-            raise InvalidParameterError(
-                "gamma",
-                gamma,
-                f"a matrix gain with ||Gamma|| dt ||K||_F^2 <= {MAX_EULER_SUBSTEPS // 2} (here "
-                f"{gnorm * dt * bound:.3g}; matrix gains use Euler sub-steps), "
-                "or a scalar gain (exact at any stiffness)",
-            )
-        return _euler(theta, K, gamma, dt, law, n_sub)
-    c = float(gamma) * dt
-    if c * bound > MAX_STIFFNESS:
+        return _matrix_gain(theta, K, gamma, dt, law, float(np.max(bound, initial=0.0)))
+    if isinstance(gamma, np.ndarray) and gamma.ndim == 1:  # per-element gains over the batch
+        gamma = _gain_array(gamma, K.shape[:-2])
+        c = gamma * dt
+        y = float(np.max(c * bound, initial=0.0))
+        gamma_e = gamma[..., None, None]
+    else:
+        c = float(gamma) * dt
+        y = c * float(np.max(bound, initial=0.0))
+        gamma_e = float(gamma)
+    _check_stiffness(gamma, y)
+    if integrator == "auto" and y <= EULER_THRESHOLD:
+        return _euler(theta, K, gamma_e, dt, law, 1)
+    if integrator == "euler":
+        return _euler(theta, K, gamma_e, dt, law, _euler_substeps(integrator, y))
+    return _exact_batch(theta, K, c, y, law)
+
+
+def integrate_scalar_single(
+    theta: np.ndarray, K: np.ndarray, gamma: float, dt: float, law: str, integrator: str
+) -> np.ndarray:
+    """:func:`integrate_theta` for one robot and a scalar gain, with no argument checks (the hot loop's path).
+
+    Args:
+        theta: (n, m) float array. K: (m, n) float array. gamma: > 0. dt: > 0. law, integrator: valid names.
+    """
+    c = gamma * dt
+    y = c * float(np.vdot(K, K))  # ||K||_F^2 >= sigma_max^2: a cheap, safe bound on the stiffness
+    if y <= EULER_THRESHOLD and integrator == "auto":
+        return theta + dt * _theta_dot(theta, K, gamma, law)
+    if y > MAX_STIFFNESS:
+        _check_stiffness(gamma, y)
+    if integrator == "euler":
+        return _euler(theta, K, gamma, dt, law, _euler_substeps(integrator, y))
+    return _exact_single(theta, K, c, y, law)
+
+
+def _check_stiffness(gamma, y: float) -> None:
+    if y > MAX_STIFFNESS:
         raise InvalidParameterError(
             "gamma",
             gamma,
-            f"gamma dt ||K||_F^2 <= {MAX_STIFFNESS:g} (here {c * bound:.3g}): lower Gamma, or the gains that make "
+            f"gamma dt ||K||_F^2 <= {MAX_STIFFNESS:g} (here {y:.3g}): lower Gamma, or the gains that make "
             "K this large (e.g. the obstacle gain alpha_f)",
         )
-    if integrator == "auto" and c * bound <= EULER_THRESHOLD:
-        return _euler(theta, K, gamma, dt, law, 1)
-    if integrator == "euler":
-        n_sub = math.ceil(c * bound / EULER_THRESHOLD)
-        if n_sub > MAX_EULER_SUBSTEPS:
-            raise InvalidParameterError(
-                "integrator", integrator, f"'exact' or 'auto' at this stiffness (gamma dt ||K||_F^2 = {c * bound:.3g})"
-            )
-        return _euler(theta, K, gamma, dt, law, n_sub)
-    if K.ndim == 2 and theta.ndim == 2:
-        return _exact_single(theta, K, c, bound, law)
+
+
+def _euler_substeps(integrator: str, y: float) -> int:
+    n_sub = math.ceil(y / EULER_THRESHOLD)
+    if n_sub > MAX_EULER_SUBSTEPS:
+        raise InvalidParameterError(
+            "integrator", integrator, f"'exact' or 'auto' at this stiffness (gamma dt ||K||_F^2 = {y:.3g})"
+        )
+    return n_sub
+
+
+def _matrix_gain(theta, K, gamma, dt, law, bound):
+    gnorm = float(np.max(np.sum(np.abs(gamma), axis=-1)))  # ||Gamma||_2 <= ||Gamma||_inf
+    n_sub = math.ceil(2.0 * gnorm * dt * bound)
+    if n_sub > MAX_EULER_SUBSTEPS:
+        raise InvalidParameterError(
+            "gamma",
+            gamma,
+            f"a matrix gain with ||Gamma|| dt ||K||_F^2 <= {MAX_EULER_SUBSTEPS // 2} (here "
+            f"{gnorm * dt * bound:.3g}; matrix gains use Euler sub-steps), "
+            "or a scalar gain (exact at any stiffness)",
+        )
+    return _euler(theta, K, gamma, dt, law, n_sub)
+
+
+def _exact_batch(theta: np.ndarray, K: np.ndarray, c: float | np.ndarray, y: float, law: str) -> np.ndarray:
+    # The closed forms of the module docstring, with @ over the batch axes.
+    m, n = K.shape[-2], K.shape[-1]
     Kt = K.swapaxes(-1, -2)
     if m <= n:  # functions of K K^T, (..., m, m)
-        F, G = _exp_blocks(K @ Kt, c, bound)
+        F, G = _exp_blocks(K @ Kt, c, y)
         if law == "right":
             return theta - (Kt @ G) @ (K @ theta - _eye(m))
         if law == "left":
@@ -225,7 +302,7 @@ def integrate_theta(
         theta_F = theta @ F
         return theta_F - Kt @ (G @ (K @ theta_F - F - _eye(m)))
     # m > n: the same formulas written with functions of K^T K, (..., n, n).
-    F, G = _exp_blocks(Kt @ K, c, bound)
+    F, G = _exp_blocks(Kt @ K, c, y)
     if law == "right":
         return F @ theta + G @ Kt
     if law == "left":
@@ -234,25 +311,27 @@ def integrate_theta(
     return F_theta - ((F_theta @ K - F - _eye(n)) @ G) @ Kt
 
 
-def _exact_single(theta: np.ndarray, K: np.ndarray, c: float, bound: float, law: str) -> np.ndarray:
-    # The formulas of integrate_theta for one (m, n) matrix, with ndarray.dot (the hot path).
+def _exact_single(theta: np.ndarray, K: np.ndarray, c: float, y: float, law: str) -> np.ndarray:
+    # The formulas of _exact_batch for one (m, n) matrix, with ndarray.dot (the hot path).
     m, n = K.shape
     Kt = K.T
     if m <= n:
-        F, G = _exp_blocks(K.dot(Kt), c, bound)
+        F, G = _exp_blocks(K.dot(Kt), c, y)
+        eye = _CONSTANTS[m].eye
         if law == "right":
-            return theta - Kt.dot(G).dot(K.dot(theta) - _eye(m))
+            return theta - Kt.dot(G).dot(K.dot(theta) - eye)
         if law == "left":
             return theta.dot(F) + Kt.dot(G)
         theta_F = theta.dot(F)
-        return theta_F - Kt.dot(G.dot(K.dot(theta_F) - F - _eye(m)))
-    F, G = _exp_blocks(Kt.dot(K), c, bound)
+        return theta_F - Kt.dot(G.dot(K.dot(theta_F) - F - eye))
+    F, G = _exp_blocks(Kt.dot(K), c, y)
+    eye = _CONSTANTS[n].eye
     if law == "right":
         return F.dot(theta) + G.dot(Kt)
     if law == "left":
-        return theta - (theta.dot(K) - _eye(n)).dot(G.dot(Kt))
+        return theta - (theta.dot(K) - eye).dot(G.dot(Kt))
     F_theta = F.dot(theta)
-    return F_theta - (F_theta.dot(K) - F - _eye(n)).dot(G).dot(Kt)
+    return F_theta - (F_theta.dot(K) - F - eye).dot(G).dot(Kt)
 
 
 def _euler(theta, K, gamma, dt, law, n_sub):
@@ -316,6 +395,7 @@ class FilteredInverse:
             self._theta = np.zeros((self.n, self.m))
         else:
             self._theta = check_array("theta0", theta0, (self.n, self.m))
+        self._single = self._theta.ndim == 2 and not isinstance(self.gamma, np.ndarray)
         return self.theta
 
     @property
@@ -326,21 +406,30 @@ class FilteredInverse:
     def update(self, K: np.ndarray, dt: float) -> np.ndarray:
         """Advance Theta over ``dt`` seconds with K frozen and return the new estimate.
 
+        The returned (n, m) or (..., n, m) array is the stored estimate itself, read-only (no copy).
+
         Raises:
             ShapeError: K is not (..., m, n). InvalidParameterError: NaN/inf in K or a bad dt.
             NumericalError: the update produced NaN/inf (Theta is left unchanged).
         """
-        K = np.asarray(K, dtype=float)
+        if type(K) is not np.ndarray or K.dtype != np.float64:
+            K = np.asarray(K, dtype=float)
         if K.shape[-2:] != (self.m, self.n):
             raise ShapeError("K", K.shape, f"(..., {self.m}, {self.n})")
-        if not np.all(np.isfinite(K)):
+        if type(dt) is not float or not dt > 0.0 or dt == math.inf:  # checked in full off the fast path
+            dt = check_scalar("dt", dt, low=0.0, low_inclusive=False)
+        # One reduction finds a NaN or inf in K (a huge but finite K can overflow the sum: then look closer).
+        if not math.isfinite(float(K.sum())) and not np.all(np.isfinite(K)):
             raise InvalidParameterError("K", K, "finite values (no NaN or inf)")
-        dt = check_scalar("dt", dt, low=0.0, low_inclusive=False)
-        new = integrate_theta(self._theta, K, self.gamma, dt, self.law, self.integrator)
-        if not np.all(np.isfinite(new)):
+        if self._single and K.ndim == 2:
+            new = integrate_scalar_single(self._theta, K, self.gamma, dt, self.law, self.integrator)
+        else:
+            new = integrate_theta(self._theta, K, self.gamma, dt, self.law, self.integrator)
+        if not math.isfinite(float(new.sum())) and not np.all(np.isfinite(new)):
             raise NumericalError("the FI update produced non-finite values; Theta was left unchanged")
+        new.setflags(write=False)  # returned without a copy: nobody can change the stored estimate
         self._theta = new
-        return self.theta
+        return new
 
     def right_residual(self, K: np.ndarray) -> np.ndarray:
         """``||K Theta - I_m||_F`` for the current Theta."""

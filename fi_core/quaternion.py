@@ -178,3 +178,31 @@ def orientation_error(quat_desired: np.ndarray, quat: np.ndarray) -> np.ndarray:
         axis=-1,
     )
     return eta * eps_d - eta_d * eps - cross  # eq. (34)
+
+
+def signed_error(quat_desired: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The orientation phi of R signed towards phi_d, and the error e_o of eq. (34) (the hot loop's path).
+
+    phi and -phi are the same rotation; the one with ``phi_d . phi >= 0`` makes e_o turn the short way round.
+
+    Args:
+        quat_desired: (4,) unit wxyz phi_d.
+        R: (..., 3, 3) rotation matrices.
+
+    Returns:
+        ``(phi, e_o)``: (..., 4) and (..., 3).
+    """
+    if R.ndim == 2:  # one robot: on Python floats, a handful of microseconds
+        w, x, y, z = _from_matrix_single(R).tolist()
+        ed, xd, yd, zd = quat_desired.tolist()
+        if w * ed + x * xd + y * yd + z * zd < 0.0:
+            w, x, y, z = -w, -x, -y, -z
+        e_o = (
+            w * xd - ed * x - (yd * z - zd * y),
+            w * yd - ed * y - (zd * x - xd * z),
+            w * zd - ed * z - (xd * y - yd * x),
+        )
+        return np.array((w, x, y, z)), np.array(e_o)
+    quat = from_matrix(R)
+    quat = quat * np.where(quat @ quat_desired < 0, -1.0, 1.0)[..., None]
+    return quat, orientation_error(quat_desired, quat)

@@ -54,42 +54,60 @@ def pose_command(
     return v, e_p, e_o
 
 
+def gain_rows(
+    task: str, position_axes: tuple[int, ...], lambda_p: float | np.ndarray, lambda_o: float | np.ndarray
+) -> np.ndarray:
+    """The diagonal of Lambda over the rows of the task, for :func:`compute_task`.
+
+    Args:
+        task: "position" or "pose".
+        position_axes: Rows of the position task; ignored for "pose".
+        lambda_p: Position gain, 1/s: a scalar, or (B, 1) for per-robot gains over a batch.
+        lambda_o: Orientation gain, 1/s: a scalar, or (B, 1).
+
+    Returns:
+        (m,) or (B, m): ``[Lambda_p] * 3 + [Lambda_o] * 3`` for the pose, ``[Lambda_p] * len(axes)`` otherwise.
+    """
+    m_p = 3 if task == "pose" else len(position_axes)
+    rows_p = np.multiply(lambda_p, np.ones(m_p))
+    if task != "pose":
+        return rows_p
+    rows_o = np.multiply(lambda_o, np.ones(3))
+    rows_p, rows_o = np.broadcast_arrays(rows_p, rows_o)
+    return np.concatenate((rows_p, rows_o), axis=-1)
+
+
 def compute_task(
     task: str,
     position_axes: tuple[int, ...],
-    J_lin: np.ndarray,
-    J_ang: np.ndarray,
+    J: np.ndarray,
     e_p: np.ndarray,
     e_o: np.ndarray | None,
     reference_velocity: np.ndarray,
     reference_omega: np.ndarray,
-    lambda_p: float | np.ndarray,
-    lambda_o: float | np.ndarray,
+    gains: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The task Jacobian K and the command v that the closed loop inverts (eqs. 11, 35).
+    """The task Jacobian K and the command ``v = r_dot + Lambda e`` that the closed loop inverts (eqs. 11, 35).
 
     The one place where K and v are assembled (``Simulation.step`` calls it). Unvalidated (hot loop).
 
     Args:
         task: "position" or "pose" (one of ``TASKS``).
         position_axes: Rows of the position task (e.g. ``(0, 1)`` for a planar arm); ignored for "pose".
-        J_lin: (..., 3, n) linear Jacobian rows of the controlled point, m/rad.
-        J_ang: (..., 3, n) angular Jacobian rows, rad/rad.
+        J: (..., 6, n) geometric Jacobian of the controlled point, linear rows first.
         e_p: (..., 3) position error p_d - p, m.
         e_o: (..., 3) orientation error of eq. (34) (pose task; None for "position").
         reference_velocity: (3,) desired linear velocity, m/s.
         reference_omega: (3,) desired angular velocity, rad/s.
-        lambda_p: Position gain Lambda_p, 1/s: a scalar, or (..., 1) over a batch of robots.
-        lambda_o: Orientation gain Lambda_o, 1/s: a scalar, or (..., 1) over a batch of robots.
+        gains: (m,) or (B, m) diagonal of Lambda over the task rows, 1/s (see :func:`gain_rows`).
 
     Returns:
         ``(K, v)``: (..., m, n) and (..., m), m = 6 for the pose task, ``len(position_axes)`` otherwise.
     """
     if task == "pose":
-        K = np.concatenate((J_lin, J_ang), axis=-2)
-        v = np.concatenate((reference_velocity + lambda_p * e_p, reference_omega + lambda_o * e_o), axis=-1)  # eq. (35)
-        return K, v
+        rate = np.concatenate((reference_velocity, reference_omega))
+        return J, rate + gains * np.concatenate((e_p, e_o), axis=-1)  # eq. (35)
     if position_axes == (0, 1, 2):
-        return J_lin, reference_velocity + lambda_p * e_p  # eq. (11)
+        return J[..., :3, :], reference_velocity + gains * e_p  # eq. (11)
     ax = list(position_axes)
-    return J_lin[..., ax, :], reference_velocity[ax] + lambda_p * e_p[..., ax]  # eq. (11) on the chosen rows
+    return J[..., ax, :], reference_velocity[ax] + gains * e_p[..., ax]  # eq. (11) on the chosen rows

@@ -1,0 +1,102 @@
+"""Forward kinematics + pose + geometric Jacobian of one point fixed on one link, fused: the hot loop's path.
+
+:class:`PointKinematics` holds, once per (chain, link, point), the constants of one controlled point. One
+call runs the chain's own forward kinematics (:meth:`Chain.forward`'s arithmetic, so that poses agree to
+the bit with :meth:`Chain.point_kinematics` and a target read from ``Chain.link_transform`` gives a zero
+error), then gets the whole (6, n) Jacobian from one product: column k, ``[z_k x (p - o_k); z_k]``, is
+linear in the outer product of the joint axis z_k with ``[o_k - p, 1]``.
+
+Everything accepts a leading batch axis: q (n,) or (B, n).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fi_core.chain import Chain, ChainState
+from fi_core.exceptions import InvalidParameterError
+
+_MASK4 = np.array([1.0, 1.0, 1.0, 0.0])  # [p, 1] -> [p, 0]
+
+
+class PointKinematics:
+    """Pose and geometric Jacobian of one controlled point, with the chain's constants folded in.
+
+    Args:
+        chain: The chain.
+        link: Link index of the controlled point (see :meth:`Chain.link_index`); at least one actuated
+            joint must move it.
+        point: (3,) point in that link's frame, m.
+
+    Raises:
+        InvalidParameterError: no actuated joint moves the link.
+    """
+
+    def __init__(self, chain: Chain, link: int, point: np.ndarray) -> None:
+        owner = int(chain._owner[link])
+        if owner == 0:
+            raise InvalidParameterError("link", link, "a link moved by at least one actuated joint")
+        n = chain.n_dof
+        self.chain, self.link, self.owner, self.n = chain, link, owner, n
+        self._offset = chain._link_offset[link]  # owner's moved joint frame -> link frame
+        self._point = np.array(point, dtype=float) if np.any(point) else None
+        self._prismatic = chain._has_prismatic
+        # W maps vec(z [o - p, 1]^T) (12, index 4 j + k) to [J_lin; J_ang] per column: J_lin_i = sum eps_ijl
+        # z_j (p - o)_k = -sum eps_ijk z_j (o - p)_k, J_ang_i = z_i (times 1); prismatic: J_lin = z, J_ang = 0.
+        W_rev, W_pris = np.zeros((12, 6)), np.zeros((12, 6))
+        for i, j, k, sign in ((0, 1, 2, 1), (1, 2, 0, 1), (2, 0, 1, 1), (0, 2, 1, -1), (2, 1, 0, -1), (1, 0, 2, -1)):
+            W_rev[4 * j + k, i] = -sign
+        for i in range(3):
+            W_rev[4 * i + 3, 3 + i] = 1.0
+            W_pris[4 * i + 3, i] = 1.0
+        # Columns of joints after the owner do not move the point.
+        keep = (np.arange(n) < owner).astype(float)
+        if self._prismatic:  # one W per joint type: fold them in the mask's place, as a per-column blend
+            self._W = W_rev
+            self._mask = None
+            self._W_T = None
+            self._W_joint = (chain._revolute[:, None, None] * W_rev + chain._prismatic[:, None, None] * W_pris) * keep[
+                :, None, None
+            ]  # (n, 12, 6)
+        else:
+            self._W, self._W_T, self._W_joint = W_rev, np.ascontiguousarray(W_rev.T), None
+            self._mask = None if owner == n else keep
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, ChainState]:
+        """Kinematics at q.
+
+        Args:
+            q: (n,) or (B, n) joint positions (rad or m), unvalidated (hot loop).
+
+        Returns:
+            ``(p, R, J, state)``: (..., 3) world position of the point, (..., 3, 3) ``R_world_link``,
+            the (..., 6, n) geometric Jacobian (world-aligned, linear rows first), and the
+            :class:`ChainState` (joint frames) for other points (the obstacle's control points).
+        """
+        owner = self.owner
+        Tj = self.chain._joint_frames(q)  # (..., n, 4, 4), the very arithmetic of Chain.forward
+        T_pt = Tj[owner - 1].dot(self._offset) if q.ndim == 1 else Tj[..., owner - 1, :, :] @ self._offset
+        R = T_pt[..., :3, :3]
+        if self._point is None:
+            p = T_pt[..., :3, 3]
+        else:
+            p = (R.dot(self._point) if q.ndim == 1 else R @ self._point) + T_pt[..., :3, 3]
+        # Column k of J is [z_k x (p - o_k); z_k] (revolute): both are linear in the entries of the outer
+        # product z_k [o_k - p, 1]^T (3 x 4), so one product with the constant W gives all of J, laid out
+        # (6, n) and C-contiguous for the single robot (the products that follow are then the cheapest).
+        z = Tj[..., :3, 2]  # (..., n, 3) world joint axes
+        if self._point is None:
+            p4 = T_pt[..., :, 3] * _MASK4  # [p, 0]
+        else:
+            p4 = np.concatenate((p, np.zeros(p.shape[:-1] + (1,))), axis=-1)
+        d1 = Tj[..., :, 3] - p4[..., None, :]  # (..., n, 4): [o_k - p, 1]
+        outer = (z[..., :, None] * d1[..., None, :]).reshape(d1.shape[:-1] + (12,))
+        if self._W_joint is not None:  # prismatic joints: per-column W, (..., n, 1, 12) @ (n, 12, 6)
+            J = (outer[..., None, :] @ self._W_joint)[..., 0, :].swapaxes(-1, -2)
+        elif q.ndim == 1:
+            J = self._W_T.dot(outer.T)  # (6, n)
+        else:
+            J = (outer @ self._W).swapaxes(-1, -2)  # (..., 6, n)
+        if self._mask is not None:
+            J = J * self._mask
+        return p, R, J, ChainState(self.chain, q, Tj)

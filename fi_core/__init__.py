@@ -16,6 +16,7 @@ from fi_core.control import (
     singular_values,
     transpose_control,
 )
+from fi_core.control_points import CONTROL_POINT_MODES, ControlPoints, make_control_points
 from fi_core.exceptions import FiError, InvalidParameterError, NumericalError, ShapeError
 from fi_core.filter_analysis import FilterAnalysis, analyze_snapshot, compute_filter_analysis
 from fi_core.filtered_inverse import (
@@ -34,18 +35,12 @@ from fi_core.joint_limits import clamp_velocity as clamp_joint_velocity
 from fi_core.joint_limits import objective as joint_limit_objective
 from fi_core.obstacle import Obstacle, distance_to_center
 from fi_core.obstacle import objective as obstacle_objective
+from fi_core.params import LAMBDA_MAX, METHODS, SimulationParams
+from fi_core.point_kinematics import PointKinematics
 from fi_core.reference import Blend, Circle, Line, Reference, ReferenceSample, StaticPose
-from fi_core.simulation import (
-    CONTROL_POINT_MODES,
-    LAMBDA_MAX,
-    METHODS,
-    ControlPoints,
-    Simulation,
-    SimulationParams,
-    Snapshot,
-    make_control_points,
-)
-from fi_core.task import TASKS, command, orientation_error, pose_command, position_error
+from fi_core.simulation import Simulation
+from fi_core.snapshot import Snapshot
+from fi_core.task import TASKS, command, compute_task, gain_rows, orientation_error, pose_command, position_error
 
 __all__ = [
     "CONTROL_POINT_MODES",
@@ -70,6 +65,7 @@ __all__ = [
     "Line",
     "NumericalError",
     "Obstacle",
+    "PointKinematics",
     "Reference",
     "ReferenceSample",
     "ShapeError",
@@ -82,9 +78,11 @@ __all__ = [
     "clamp_joint_velocity",
     "command",
     "compute_filter_analysis",
+    "compute_task",
     "distance_to_center",
     "dls_control",
     "dls_damping",
+    "gain_rows",
     "integrate_theta",
     "joint_limit_objective",
     "left_residual",

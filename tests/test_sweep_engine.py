@@ -25,7 +25,7 @@ def _single_run(sc: scenario.Scenario, params: fc.SimulationParams) -> dict:
         except fc.FiError:
             t_fail = k * sc.dt
             break
-        err.append(np.linalg.norm(snap.position_error[axes]))
+        err.append(np.sqrt(np.sum(np.square(snap.position_error[axes]))))
         u.append(np.max(np.abs(snap.u_command)))
         qd.append(np.max(np.abs(snap.q_dot)))
         w.append(float(snap.manipulability))

@@ -62,8 +62,7 @@ def plot_sweep(result: SweepResult, path: str | Path) -> Path:
         values = np.where(result.diverged, np.nan, result.metrics[name])
         if log:
             values = np.where(values > 0, values, np.nan)
-        cmap = plt.get_cmap("viridis").copy()
-        cmap.set_bad("0.75")
+        cmap = plt.get_cmap("viridis").with_extremes(bad="0.75")
         mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(values), cmap=cmap, norm=_norm(values, log))
         fig.colorbar(mesh, ax=ax, label=f"{title} [{result.units[name]}]")
         ax.set_xscale("log")

@@ -104,6 +104,11 @@ class SweepJob:
         """The latest progress received (as of the last :meth:`poll` or :meth:`wait`)."""
         return self._progress
 
+    @property
+    def worker_alive(self) -> bool:
+        """Whether the worker process is still running."""
+        return self._process.is_alive()
+
     def poll(self) -> Progress:
         """Read every message the worker sent so far (never blocks); returns the latest progress."""
         self._drain(0.0)

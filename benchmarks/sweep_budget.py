@@ -1,0 +1,52 @@
+"""The gain map's budget (issue 10): ``fi-demo sweep`` end to end, a few times, and the median.
+
+Runs the command of the budget (a 12 x 12 sweep of the 10 s "line through singularity" on the UR5, pose task,
+printed progress included) as a separate process ``--repeat`` times, and prints one row per run (wall time,
+the machine's 1-minute load average before and after) and the median. The machine is shared: read the load.
+
+    python3 benchmarks/sweep_budget.py --repeat 5
+    python3 benchmarks/sweep_budget.py --repeat 3 --grid 6x6 --duration 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+BUDGET = 30.0
+"""s: issue 10's limit for the default 12 x 12 sweep of the 10 s line."""
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--grid", default="12x12")
+    parser.add_argument("--duration", default="10")
+    args = parser.parse_args()
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    cmd = [sys.executable, "-m", "app.cli", "sweep", "--robot", "ur5", "--scenario", "line through singularity"]
+    cmd += ["--task", "pose", "--grid", args.grid, "--duration", args.duration]
+    print(f"{'run':>3}  {'wall s':>7}  {'load before':>11}  {'load after':>10}")
+    walls = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(max(1, args.repeat)):
+            load0 = os.getloadavg()[0]
+            start = time.perf_counter()
+            subprocess.run([*cmd, "--out", tmp], cwd=REPO, env=env, check=True, capture_output=True)
+            walls.append(time.perf_counter() - start)
+            print(f"{i + 1:>3}  {walls[-1]:7.1f}  {load0:11.2f}  {os.getloadavg()[0]:10.2f}", flush=True)
+    median = statistics.median(walls)
+    cores = os.cpu_count()
+    print(f"median {median:.1f} s over {len(walls)} runs (budget {BUDGET:g} s for 12x12 x 10 s), {cores} cores")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -27,6 +27,9 @@ for _i, _j, _k, _sign in ((0, 1, 2, 1), (1, 2, 0, 1), (2, 0, 1, 1), (0, 2, 1, -1
     _LEVI_CIVITA[3 * _j + _k, _i] = _sign
 
 
+_ONE = np.ones(1)
+
+
 def _is_rigid(T: np.ndarray) -> bool:
     R = T[:3, :3]
     return bool(np.allclose(R @ R.T, np.eye(3), atol=1e-6) and np.linalg.det(R) > 0 and np.allclose(T[3], [0, 0, 0, 1]))
@@ -222,6 +225,7 @@ class Chain:
         rows = 3 * n if self._has_prismatic else 2 * n
         self._basis = basis[:rows].reshape(rows, 16 * n)  # (2n or 3n, 16 n)
         self._basis0 = (O_all + O_cos).reshape(16 * n)
+        self._basis1 = np.vstack((self._basis, self._basis0))  # the same with the constant as a last row
 
     # ------------------------------------------------------------------ lookup
     def link_index(self, link: str | int) -> int:
@@ -259,15 +263,17 @@ class Chain:
         n = self.n_dof
         # All local transforms in one product: local_k = O_k + sin(q_k) O_k Z1 + (1 - cos(q_k)) O_k Z2
         # (+ q_k O_k Tz for prismatic joints), written as a linear map of [sin q, cos q (, q)].
-        args = (np.sin(q), np.cos(q), q) if self._has_prismatic else (np.sin(q), np.cos(q))
         if q.ndim == 1:
+            # [sin q, cos q, (q,) 1]: the trailing 1 picks the constant row of _basis1 (one call fewer).
+            args = (np.sin(q), np.cos(q), q, _ONE) if self._has_prismatic else (np.sin(q), np.cos(q), _ONE)
             # Cumulative products T_k = local_0 ... local_k: n - 1 ndarray.dot calls on 4 x 4 matrices are
             # cheaper than a log2(n) parallel scan of stacked products (call overhead dominates).
-            local = list((np.concatenate(args).dot(self._basis) + self._basis0).reshape(n, 4, 4))
+            local = list(np.concatenate(args).dot(self._basis1).reshape(n, 4, 4))
             T = local[0]
             for k in range(1, n):
                 T = local[k] = T.dot(local[k])
             return np.array(local)
+        args = (np.sin(q), np.cos(q), q) if self._has_prismatic else (np.sin(q), np.cos(q))
         local = (np.concatenate(args, axis=-1) @ self._basis + self._basis0).reshape(q.shape[:-1] + (n, 4, 4))
         # A batch: the flops dominate, and the sequential product does the fewest.
         frames = np.empty_like(local)

@@ -27,11 +27,13 @@ Scalar error analysis of every mode ``y = c lambda`` from 1e-6 to 3e3: the resul
 least 8 squarings are what lets a degree-4 base be that accurate, and stiff modes (F ~ 0) are squashed by
 the squaring rather than amplified. The cost is about 20 + log2(stiffness) small matrix products per step.
 When one Euler step is accurate (``c ||K||_F^2 <= 0.05``: 0.1 % error on the stiffest mode) the ``"auto"``
-integrator takes that single Euler step instead (cheapest). ``"euler"`` takes ``ceil(c ||K||_F^2 / 0.05)``
-Euler sub-steps (cost linear in the stiffness; refused beyond 10^4 sub-steps). A matrix Gamma (SPD, n x n)
-does not commute with the structure above, so it always uses Euler sub-steps sized by
-``||Gamma||_2 <= ||Gamma||_inf`` (stable; refused beyond 10^4 sub-steps per update). Unbatched inputs use
-``ndarray.dot``, whose call overhead on 6 x 6 matrices is well below ``@``'s.
+integrator takes that single Euler step instead (cheapest); over a batch each element decides for itself.
+``"euler"`` takes ``ceil(c ||K||_F^2 / 0.05)`` Euler sub-steps (cost linear in the stiffness; refused beyond
+10^4 sub-steps). A matrix Gamma (SPD, n x n) does not commute with the structure above, so it always uses
+Euler sub-steps sized by ``||Gamma||_2 <= ||Gamma||_inf`` (stable; refused beyond 10^4 sub-steps per
+update). A 1-D gain (B,) gives each element of a batch its own scalar Gamma. Unbatched inputs use
+``ndarray.dot``, whose call overhead on 6 x 6 matrices is well below ``@``'s; the single-robot exponential
+runs Horner and the squarings on the (2k x 2k) augmented matrix (one call per product).
 
 Every function accepts leading batch axes: K (..., m, n), Theta (..., n, m).
 """
@@ -234,7 +236,14 @@ def integrate_theta(
         return _euler(theta, K, gamma_e, dt, law, 1)
     if integrator == "euler":
         return _euler(theta, K, gamma_e, dt, law, _euler_substeps(integrator, y))
-    return _exact_batch(theta, K, c, y, law)
+    exact = _exact_batch(theta, K, c, y, law)
+    if integrator == "auto":
+        # Each element takes the step a single robot would take: one Euler step where its own stiffness
+        # is below the threshold (so that a batch equals the robots run one by one).
+        soft = c * bound <= EULER_THRESHOLD  # (...)
+        if np.any(soft):
+            exact = np.where(soft[..., None, None], _euler(theta, K, gamma_e, dt, law, 1), exact)
+    return exact
 
 
 def integrate_scalar_single(

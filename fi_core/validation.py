@@ -28,20 +28,33 @@ def check_scalar(
     high_inclusive: bool = True,
 ) -> float:
     """Return ``value`` as a finite float inside the given interval, else raise."""
-    interval = ("[" if low_inclusive else "(") + f"{low:g}, {high:g}" + ("]" if high_inclusive else ")")
-    if isinstance(value, (str, bytes)):  # "0.1" from a text field is a caller bug, not a number
-        raise InvalidParameterError(name, value, f"a finite number in {interval}")
-    try:
+    if type(value) is float or type(value) is int:  # the common case, without the generic conversions
         x = float(value)
-    except (TypeError, ValueError):
-        raise InvalidParameterError(name, value, f"a finite number in {interval}") from None
-    if isinstance(value, bool) or not math.isfinite(x):
-        raise InvalidParameterError(name, value, f"a finite number in {interval}")
-    too_low = x < low or (x == low and not low_inclusive)
-    too_high = x > high or (x == high and not high_inclusive)
-    if too_low or too_high:
-        raise InvalidParameterError(name, value, f"a finite number in {interval}")
+    elif isinstance(value, (str, bytes, bool)):  # "0.1" from a text field is a caller bug, not a number
+        raise InvalidParameterError(
+            name, value, f"a finite number in {_interval(low, high, low_inclusive, high_inclusive)}"
+        )
+    else:
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            interval = _interval(low, high, low_inclusive, high_inclusive)
+            raise InvalidParameterError(name, value, f"a finite number in {interval}") from None
+    if (
+        not math.isfinite(x)
+        or x < low
+        or (x == low and not low_inclusive)
+        or x > high
+        or (x == high and not high_inclusive)
+    ):
+        raise InvalidParameterError(
+            name, value, f"a finite number in {_interval(low, high, low_inclusive, high_inclusive)}"
+        )
     return x
+
+
+def _interval(low: float, high: float, low_inclusive: bool, high_inclusive: bool) -> str:
+    return ("[" if low_inclusive else "(") + f"{low:g}, {high:g}" + ("]" if high_inclusive else ")")
 
 
 def check_array(name: str, value: Any, shape: tuple[int | None, ...] | None = None) -> np.ndarray:

@@ -1,0 +1,225 @@
+"""The hot loop's fast paths against the general ones, and per-robot gains over a batch."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import fi_core as fc
+from fi_core.filtered_inverse import integrate_scalar_single
+
+DT = 1e-3  # s
+
+
+def T(x=0.0, y=0.0, z=0.0):
+    out = np.eye(4)
+    out[:3, 3] = (x, y, z)
+    return out
+
+
+def arm(prismatic=False):
+    """A 6-DoF arm (the third joint prismatic if asked) with a fixed tool."""
+    joints = [
+        fc.Joint("j1", "revolute", "base", "l1", T(z=0.2), [0, 0, 1]),
+        fc.Joint("j2", "revolute", "l1", "l2", T(y=0.1, z=0.1), [0, 1, 0]),
+        fc.Joint("j3", "prismatic" if prismatic else "revolute", "l2", "l3", T(x=0.35), [1, 0, 0.3]),
+        fc.Joint("j4", "revolute", "l3", "l4", T(x=0.3, y=-0.05), [0.6, 0, 0.8]),
+        fc.Joint("j5", "revolute", "l4", "l5", T(z=0.08), [0, 0, 1]),
+        fc.Joint("j6", "revolute", "l5", "l6", T(x=0.07), [1, 0, 0]),
+        fc.Joint("tool", "fixed", "l6", "tool", T(x=0.05, z=0.02), [0, 0, 1]),
+    ]
+    return fc.Chain(joints, T_world_base=T(0.1, -0.2, 0.05))
+
+
+Q0 = np.array([0.4, 0.8, 0.0, -1.5, -0.8, 1.0])  # well away from singularities (sigma_min 0.03)
+
+
+# ------------------------------------------------------------------ kinematics
+@pytest.mark.parametrize("prismatic", [False, True])
+@pytest.mark.parametrize("point", [np.zeros(3), np.array([0.01, -0.02, 0.03])])
+def test_point_kinematics_equals_forward_and_point_kinematics(prismatic, point):
+    chain = arm(prismatic)
+    rng = np.random.default_rng(0)
+    Q = Q0 + 0.5 * rng.standard_normal((3, 6))
+    for link in range(1, len(chain.link_names)):  # every link, including those before the last joint
+        fast = fc.PointKinematics(chain, link, point)
+        for q in (Q[0], Q):
+            p, R, J, state = fast(q)
+            general = chain.forward(q)
+            p2, R2, J_lin, J_ang = chain.point_kinematics(general, link, point if point.any() else None)
+            # The same arithmetic: poses agree to the bit (a target read from the chain gives zero error).
+            np.testing.assert_array_equal(state.T_world_joint, general.T_world_joint)
+            np.testing.assert_array_equal(p, p2)
+            np.testing.assert_array_equal(R, R2)
+            np.testing.assert_allclose(J, np.concatenate((J_lin, J_ang), axis=-2), rtol=0, atol=1e-15)
+            # And the Jacobian is the derivative of the pose (central differences).
+            if q.ndim == 1:
+                for k in range(6):
+                    dq = np.zeros(6)
+                    dq[k] = 1e-6
+                    dp = (fast(q + dq)[0] - fast(q - dq)[0]) / 2e-6
+                    np.testing.assert_allclose(J[:3, k], dp, atol=1e-8)
+
+
+def test_point_kinematics_refuses_a_link_no_joint_moves():
+    with pytest.raises(fc.InvalidParameterError, match=r"invalid link=0: expected a link moved by at least one"):
+        fc.PointKinematics(arm(), 0, np.zeros(3))
+
+
+def test_signed_error_single_and_batch_equal_the_quaternion_functions():
+    rng = np.random.default_rng(1)
+    quat_d = fc.quaternion.normalize(rng.standard_normal(4))
+    quats = fc.quaternion.normalize(rng.standard_normal((50, 4)))
+    R = fc.quaternion.as_matrix(quats)
+    phi_b, e_b = fc.quaternion.signed_error(quat_d, R)
+    for i in range(50):
+        phi, e_o = fc.quaternion.signed_error(quat_d, R[i])
+        want = fc.quaternion.from_matrix(R[i])
+        want = -want if want @ quat_d < 0 else want
+        np.testing.assert_allclose(phi, want, atol=1e-15)
+        np.testing.assert_allclose(e_o, fc.quaternion.orientation_error(quat_d, want), atol=1e-15)
+        np.testing.assert_allclose(phi_b[i], phi, atol=1e-15)
+        np.testing.assert_allclose(e_b[i], e_o, atol=1e-15)
+        assert phi @ quat_d >= 0
+
+
+# ------------------------------------------------------------------ the FI update
+@pytest.mark.parametrize("law", fc.LAWS)
+@pytest.mark.parametrize("integrator", fc.INTEGRATORS)
+@pytest.mark.parametrize("shape", [(6, 6), (3, 6), (7, 6)])
+def test_single_robot_fast_path_equals_the_batched_path(law, integrator, shape):
+    rng = np.random.default_rng(2)
+    K = rng.standard_normal(shape)
+    theta = rng.standard_normal(shape[::-1])
+    for gamma in (1e-2, 30.0, 1e4):
+        fast = integrate_scalar_single(theta, K, gamma, DT, law, integrator)
+        general = fc.integrate_theta(theta[None], K[None], gamma, DT, law, integrator)[0]
+        np.testing.assert_allclose(fast, general, rtol=1e-12, atol=1e-12 * np.abs(general).max())
+        np.testing.assert_array_equal(fc.integrate_theta(theta, K, gamma, DT, law, integrator), fast)
+
+
+@pytest.mark.parametrize("law", fc.LAWS)
+@pytest.mark.parametrize("integrator", fc.INTEGRATORS)
+def test_per_element_gains_in_integrate_theta(law, integrator):
+    rng = np.random.default_rng(3)
+    K = rng.standard_normal((4, 6, 6)) * 0.5
+    theta = rng.standard_normal((4, 6, 6))
+    gammas = np.array([1e-3, 5.0, 1e3, 1e4])
+    got = fc.integrate_theta(theta, K, gammas, DT, law, integrator)
+    for i, g in enumerate(gammas):
+        want = fc.integrate_theta(theta[i], K[i], float(g), DT, law, integrator)
+        if integrator == "exact":  # a batch shares one scaling: equal to the exactness of the scheme
+            np.testing.assert_allclose(got[i], want, rtol=0, atol=1e-10 * max(1.0, np.abs(want).max()))
+        elif integrator == "auto" and g * DT * np.vdot(K[i], K[i]) > 0.05:
+            np.testing.assert_allclose(got[i], want, rtol=0, atol=1e-2 * np.abs(want - theta[i]).max())
+    with pytest.raises(fc.ShapeError, match=r"invalid shape of gamma: got \(3,\), expected \(4,\) over the batch"):
+        fc.integrate_theta(theta, K, gammas[:3], DT)
+
+
+def test_filtered_inverse_update_is_lean_but_still_checks():
+    rng = np.random.default_rng(4)
+    K = rng.standard_normal((6, 6))
+    fi = fc.FilteredInverse(6, 6, 25.0)
+    new = fi.update(K, DT)
+    np.testing.assert_array_equal(new, fc.integrate_theta(np.zeros((6, 6)), K, 25.0, DT))
+    assert not new.flags.writeable  # returned without a copy, so read-only
+    with pytest.raises(ValueError, match="read-only"):
+        new[0, 0] = 1.0
+    bad = K.copy()
+    bad[2, 3] = np.nan
+    with pytest.raises(fc.InvalidParameterError, match=r"invalid K=.*finite values"):
+        fi.update(bad, DT)
+    with pytest.raises(fc.InvalidParameterError, match=r"invalid dt=0\.0"):
+        fi.update(K, 0.0)
+    with pytest.raises(fc.InvalidParameterError, match=r"invalid dt=nan"):
+        fi.update(K, float("nan"))
+    with pytest.raises(fc.ShapeError, match=r"invalid shape of K: got \(6, 5\)"):
+        fi.update(K[:, :5], DT)
+    np.testing.assert_array_equal(fi.theta, new)  # the failures left Theta alone
+
+
+# ------------------------------------------------------------------ per-robot gains
+OBSTACLE = fc.Obstacle(center=[0.65, 0.1, 0.0], radii=[0.1, 0.1, 0.1], alpha=0.7)
+REFERENCE = fc.Circle(center=[0.58, 0.05, 0.0], radius=0.03, period=3.0, normal=[0.3, 0.2, 1.0])
+GAINS = {
+    "gamma": np.array([3.0, 1e3, 1e4, 3e5]),
+    "lambda_p": np.array([1.0, 4.0, 9.0, 20.0]),
+    "lambda_o": np.array([0.5, 2.0, 7.0, 12.0]),
+    "dls_delta": np.array([0.0, 0.01, 0.05, 0.2]),
+    "dls_w0": np.array([0.0, 1e-3, 0.02, 0.5]),
+}
+
+
+@pytest.mark.parametrize("method", fc.METHODS)
+@pytest.mark.parametrize("task,obstacle", [("position", None), ("pose", None), ("pose", OBSTACLE)])
+def test_every_robot_of_a_batch_with_per_robot_gains_equals_a_single_robot(method, task, obstacle):
+    chain = arm()
+    rng = np.random.default_rng(5)
+    Q = Q0 + 0.05 * rng.standard_normal((4, 6))
+    params = fc.SimulationParams(method=method, task=task, obstacle=obstacle, **GAINS)
+    assert params.batch_size == 4 and params.per_robot_fields == tuple(GAINS)
+    batch = fc.Simulation(chain, params, REFERENCE, q0=Q)
+    singles = [fc.Simulation(chain, params.robot(i), REFERENCE, q0=Q[i]) for i in range(4)]
+    for _ in range(40):
+        snap = batch.step(DT)
+        snaps = [s.step(DT) for s in singles]
+    for i, (single, one) in enumerate(zip(singles, snaps, strict=True)):
+        np.testing.assert_allclose(batch.q[i], single.q, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(snap.u_command[i], one.u_command, rtol=1e-9, atol=1e-9)
+        if method == "fi":
+            np.testing.assert_allclose(batch.theta[i], single.theta, rtol=1e-9, atol=1e-9)
+    # The gains really differ per robot: a batch with the first robot's scalars everywhere differs.
+    shared = fc.Simulation(chain, params.robot(0), REFERENCE, q0=Q)
+    for _ in range(40):
+        shared.step(DT)
+    assert np.abs(shared.q[3] - batch.q[3]).max() > 1e-6
+
+
+def test_per_robot_gains_validation():
+    with pytest.raises(fc.ShapeError, match=r"invalid shape of lambda_p: got \(2, 2\), expected \(B,\): one value"):
+        fc.SimulationParams(lambda_p=np.ones((2, 2)))
+    with pytest.raises(
+        fc.InvalidParameterError, match=r"invalid lambda_o\[2\]=-1\.0: expected a finite number in \(0, 1000\]"
+    ):
+        fc.SimulationParams(lambda_o=[1.0, 2.0, -1.0])
+    with pytest.raises(
+        fc.InvalidParameterError, match=r"invalid gamma\[0\]=0\.0: expected a finite number in \(0, 1e\+12\]"
+    ):
+        fc.SimulationParams(gamma=np.array([0.0, 1.0]))
+    with pytest.raises(fc.InvalidParameterError, match=r"invalid dls_w0=.*finite values"):
+        fc.SimulationParams(dls_w0=[1e-3, np.nan])
+    with pytest.raises(fc.ShapeError, match=r"invalid shape of dls_delta: got \(0,\)"):
+        fc.SimulationParams(dls_delta=np.array([]))
+    with pytest.raises(fc.InvalidParameterError, match=r"invalid per-robot gains=\{'gamma': 3, 'lambda_p': 2\}"):
+        fc.SimulationParams(gamma=[1.0, 2.0, 3.0], lambda_p=[1.0, 2.0])
+    params = fc.SimulationParams(lambda_p=[1.0, 2.0, 3.0])
+    chain = arm()
+    with pytest.raises(
+        fc.InvalidParameterError, match=r"invalid lambda_p=.*per-robot gains need a batch q of shape \(B, 6\)"
+    ):
+        fc.Simulation(chain, params)
+    with pytest.raises(
+        fc.InvalidParameterError, match=r"invalid lambda_p=.*\(4,\): one value per robot of the batch q"
+    ):
+        fc.Simulation(chain, params, q0=np.zeros((4, 6)))
+    sim = fc.Simulation(chain, params, q0=np.zeros((3, 6)))
+    with pytest.raises(fc.InvalidParameterError, match=r"\(5,\): one value per robot"):
+        sim.reset(np.zeros((5, 6)))
+    scalar = fc.Simulation(chain, q0=np.zeros((5, 6)))
+    with pytest.raises(fc.InvalidParameterError, match=r"\(5,\): one value per robot"):
+        scalar.set_params(params)
+    assert fc.SimulationParams().batch_size is None and fc.SimulationParams().robot(3) is not None
+    assert params.robot(1).lambda_p == 2.0
+
+
+def test_dls_control_reads_the_given_manipulability_and_per_robot_thresholds():
+    rng = np.random.default_rng(6)
+    K = rng.standard_normal((3, 4, 6))
+    v = rng.standard_normal((3, 4))
+    w = np.array([0.5, 0.5, 0.5])
+    u = fc.dls_control(K, v, np.array([0.1, 0.1, 0.1]), np.array([0.1, 1.0, 0.0]), w)
+    np.testing.assert_allclose(u[0], np.linalg.pinv(K[0]) @ v[0], atol=1e-12)  # w >= w0: undamped
+    lam2 = 0.1 * (1 - 0.5) ** 2
+    want = K[1].T @ np.linalg.solve(K[1] @ K[1].T + lam2 * np.eye(4), v[1])
+    np.testing.assert_allclose(u[1], want, atol=1e-12)
+    np.testing.assert_allclose(u[2], np.linalg.pinv(K[2]) @ v[2], atol=1e-12)  # w0 = 0: never damped

@@ -18,24 +18,25 @@ def _single_run(sc: scenario.Scenario, params: fc.SimulationParams) -> dict:
     sim = sc.simulation(params)
     axes = [0, 1, 2] if params.task == "pose" else list(params.position_axes)
     err, u, qd, w, dist, t_fail = [], [], [], [], [], np.nan
-    for k in range(sc.n_steps):
-        try:
-            with np.errstate(all="ignore"):  # the diverging gantry overflows before fi_core refuses the step
+    with np.errstate(all="ignore"):  # the diverging gantry overflows before fi_core refuses the step
+        for k in range(sc.n_steps):
+            try:
                 snap = sim.step(sc.dt)
-        except fc.FiError:
-            t_fail = k * sc.dt
-            break
-        err.append(np.sqrt(np.sum(np.square(snap.position_error[axes]))))
-        u.append(np.max(np.abs(snap.u_command)))
-        qd.append(np.max(np.abs(snap.q_dot)))
-        w.append(float(snap.manipulability))
-        if params.obstacle is not None:
-            cp = sc.control_points or fc.ControlPoints((sc.ee_link,), sc.ee_point[None])
-            points, _ = sc.chain.point_jacobians(sc.chain.forward(snap.q), cp.links, cp.points)
-            dist.append(np.min(np.linalg.norm(points - params.obstacle.center, axis=-1)))
+            except fc.FiError:
+                t_fail = k * sc.dt
+                break
+            err.append(np.sqrt(np.sum(np.square(snap.position_error[axes]))))
+            u.append(np.max(np.abs(snap.u_command)))
+            qd.append(np.max(np.abs(snap.q_dot)))
+            w.append(float(snap.manipulability))
+            if params.obstacle is not None:
+                cp = sc.control_points or fc.ControlPoints((sc.ee_link,), sc.ee_point[None])
+                points, _ = sc.chain.point_jacobians(sc.chain.forward(snap.q), cp.links, cp.points)
+                dist.append(np.min(np.linalg.norm(points - params.obstacle.center, axis=-1)))
+        rms = float(np.sqrt(np.mean(np.square(err))))
     out = {
         "max_position_error": max(err),
-        "rms_position_error": float(np.sqrt(np.mean(np.square(err)))),
+        "rms_position_error": rms,
         "max_joint_speed": max(u),
         "max_applied_joint_speed": max(qd),
         "min_manipulability": min(w),
@@ -112,6 +113,7 @@ def test_a_diverged_element_is_marked_and_the_others_finish():
     )
     result = engine.run_sweep(sc, g)
     np.testing.assert_array_equal(result.diverged, [[False] * 3, [True] * 3])
+    assert result.runs > len(engine.plan_batches(g))  # the failing batch was rerun in parts
     _check_cells(sc, g, result, [(0, 0), (0, 2)])
     single = _single_run(sc, engine.cell_params(sc, g, (1, 1)))
     assert np.isfinite(single["failed_at"])

@@ -27,6 +27,9 @@ for _i, _j, _k, _sign in ((0, 1, 2, 1), (1, 2, 0, 1), (2, 0, 1, 1), (0, 2, 1, -1
     _LEVI_CIVITA[3 * _j + _k, _i] = _sign
 
 
+_ONE = np.ones(1)
+
+
 def _is_rigid(T: np.ndarray) -> bool:
     R = T[:3, :3]
     return bool(np.allclose(R @ R.T, np.eye(3), atol=1e-6) and np.linalg.det(R) > 0 and np.allclose(T[3], [0, 0, 0, 1]))
@@ -222,6 +225,7 @@ class Chain:
         rows = 3 * n if self._has_prismatic else 2 * n
         self._basis = basis[:rows].reshape(rows, 16 * n)  # (2n or 3n, 16 n)
         self._basis0 = (O_all + O_cos).reshape(16 * n)
+        self._basis1 = np.vstack((self._basis, self._basis0))  # the same with the constant as a last row
 
     # ------------------------------------------------------------------ lookup
     def link_index(self, link: str | int) -> int:
@@ -252,28 +256,31 @@ class Chain:
             The moved frame of every actuated joint and of every link, in world coordinates.
         """
         q = np.asarray(q, dtype=float)
+        return ChainState(self, q, self._joint_frames(q))
+
+    def _joint_frames(self, q: np.ndarray) -> np.ndarray:
+        """(..., n, 4, 4) moved frames of the actuated joints, for a float array q (..., n)."""
         n = self.n_dof
         # All local transforms in one product: local_k = O_k + sin(q_k) O_k Z1 + (1 - cos(q_k)) O_k Z2
         # (+ q_k O_k Tz for prismatic joints), written as a linear map of [sin q, cos q (, q)].
+        if q.ndim == 1:
+            # [sin q, cos q, (q,) 1]: the trailing 1 picks the constant row of _basis1 (one call fewer).
+            args = (np.sin(q), np.cos(q), q, _ONE) if self._has_prismatic else (np.sin(q), np.cos(q), _ONE)
+            # Cumulative products T_k = local_0 ... local_k: n - 1 ndarray.dot calls on 4 x 4 matrices are
+            # cheaper than a log2(n) parallel scan of stacked products (call overhead dominates).
+            local = list(np.concatenate(args).dot(self._basis1).reshape(n, 4, 4))
+            T = local[0]
+            for k in range(1, n):
+                T = local[k] = T.dot(local[k])
+            return np.array(local)
         args = (np.sin(q), np.cos(q), q) if self._has_prismatic else (np.sin(q), np.cos(q))
-        if q.ndim == 1:
-            local = (np.concatenate(args).dot(self._basis) + self._basis0).reshape(n, 4, 4)
-        else:
-            local = (np.concatenate(args, axis=-1) @ self._basis + self._basis0).reshape(q.shape[:-1] + (n, 4, 4))
-        if q.ndim == 1:
-            # Cumulative products T_k = local_0 ... local_k by a parallel prefix scan: ceil(log2 n) stacked
-            # products instead of n - 1 sequential ones (call overhead dominates for one robot).
-            step = 1
-            while step < n:
-                local[step:] = local[:-step] @ local[step:]
-                step *= 2
-            return ChainState(self, q, local)
+        local = (np.concatenate(args, axis=-1) @ self._basis + self._basis0).reshape(q.shape[:-1] + (n, 4, 4))
         # A batch: the flops dominate, and the sequential product does the fewest.
         frames = np.empty_like(local)
         frames[..., 0, :, :] = local[..., 0, :, :]
         for k in range(1, n):
             np.matmul(frames[..., k - 1, :, :], local[..., k, :, :], out=frames[..., k, :, :])
-        return ChainState(self, q, frames)
+        return frames
 
     def point_kinematics(
         self, state: ChainState, link: int, point: np.ndarray | None = None

@@ -1,6 +1,6 @@
 """The ``fi-demo`` command line.
 
-``fi-demo [--robot NAME | --urdf PATH [--ee LINK]] [--host H] [--port P]`` starts the browser demo,
+``fi-demo [--robot NAME | --urdf PATH [--ee LINK]] [--host H] [--port P] [--allow-origin O]`` starts the demo,
 ``fi-demo robots`` lists the bundled robots and ``fi-demo reproduce CASE`` regenerates the paper's figures.
 """
 
@@ -16,6 +16,10 @@ def main(argv: list[str] | None = None) -> int:
         from app.paper import reproduce
 
         return reproduce.main(argv[1:])
+    if argv and argv[0] == "sweep":
+        from app.sweep import cli as sweep_cli
+
+        return sweep_cli.main(argv[1:])
     if argv and argv[0] == "robots":
         import robots
 

@@ -16,7 +16,9 @@ from fi_core.control import (
     singular_values,
     transpose_control,
 )
+from fi_core.control_points import CONTROL_POINT_MODES, ControlPoints, make_control_points
 from fi_core.exceptions import FiError, InvalidParameterError, NumericalError, ShapeError
+from fi_core.filter_analysis import FilterAnalysis, analyze_snapshot, compute_filter_analysis
 from fi_core.filtered_inverse import (
     GAMMA_MAX,
     INTEGRATORS,
@@ -27,20 +29,18 @@ from fi_core.filtered_inverse import (
     right_residual,
     theta_dot,
 )
+from fi_core.joint_limits import JointLimits, limit_distance
+from fi_core.joint_limits import augment as augment_joint_limits
+from fi_core.joint_limits import clamp_velocity as clamp_joint_velocity
+from fi_core.joint_limits import objective as joint_limit_objective
 from fi_core.obstacle import Obstacle, distance_to_center
 from fi_core.obstacle import objective as obstacle_objective
+from fi_core.params import LAMBDA_MAX, METHODS, SimulationParams
+from fi_core.point_kinematics import PointKinematics
 from fi_core.reference import Blend, Circle, Line, Reference, ReferenceSample, StaticPose
-from fi_core.simulation import (
-    CONTROL_POINT_MODES,
-    LAMBDA_MAX,
-    METHODS,
-    ControlPoints,
-    Simulation,
-    SimulationParams,
-    Snapshot,
-    make_control_points,
-)
-from fi_core.task import TASKS, command, orientation_error, pose_command, position_error
+from fi_core.simulation import Simulation
+from fi_core.snapshot import Snapshot
+from fi_core.task import TASKS, command, compute_task, gain_rows, orientation_error, pose_command, position_error
 
 __all__ = [
     "CONTROL_POINT_MODES",
@@ -57,12 +57,15 @@ __all__ = [
     "Circle",
     "ControlPoints",
     "FiError",
+    "FilterAnalysis",
     "FilteredInverse",
     "InvalidParameterError",
     "Joint",
+    "JointLimits",
     "Line",
     "NumericalError",
     "Obstacle",
+    "PointKinematics",
     "Reference",
     "ReferenceSample",
     "ShapeError",
@@ -70,12 +73,20 @@ __all__ = [
     "SimulationParams",
     "Snapshot",
     "StaticPose",
+    "analyze_snapshot",
+    "augment_joint_limits",
+    "clamp_joint_velocity",
     "command",
+    "compute_filter_analysis",
+    "compute_task",
     "distance_to_center",
     "dls_control",
     "dls_damping",
+    "gain_rows",
     "integrate_theta",
+    "joint_limit_objective",
     "left_residual",
+    "limit_distance",
     "make_control_points",
     "manipulability",
     "modified_control",

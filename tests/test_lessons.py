@@ -11,9 +11,9 @@ import pytest
 
 import fi_core as fc
 import robots
-from app import targets
 from app.lessons import LESSONS_FILE, LessonError, check_choices, load_lessons
 from app.paper import cases
+from app.session import targets
 
 
 @pytest.fixture(scope="module")

@@ -259,7 +259,7 @@ def test_scenario_validates_its_fields(ur5_line):
 def test_the_engine_imports_neither_viser_nor_matplotlib():
     code = (
         "import sys; import app.sweep.engine, app.sweep.job, app.sweep.cli; "
-        "print(sorted(m for m in ('viser', 'matplotlib', 'app.runner') if m in sys.modules))"
+        "print(sorted(m for m in ('viser', 'matplotlib', 'app.session.runner') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

@@ -2,24 +2,23 @@
 
 The browser builds a :class:`Scenario` from its live session; the command line builds one with
 :func:`from_robot` from a bundled robot and a scenario name, one of :data:`SCENARIOS`: the app's preset
-trajectories (built by ``app.targets``, imported here and nowhere else in this package) or one of the paper's
+trajectories (built by ``app.session.targets``, imported here and nowhere else in this package) or one of the paper's
 cases (``app.paper.cases``, in metres).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 import fi_core as fc
+from app.session import session as _session
 from fi_core.validation import check_array, check_choice, check_scalar
 
-DEFAULT_SPEED_LIMIT = 2 * math.pi
-"""Joint speed limit of the app's arms, rad/s: the value of ``app.runner.DEFAULT_SPEED_LIMIT`` (copied, so
-that this package does not import the browser's runner)."""
+DEFAULT_SPEED_LIMIT = _session.DEFAULT_SPEED_LIMIT
+"""Joint speed limit of the app's arms, rad/s (the session's, so that a sweep runs what the demo runs)."""
 MAX_DURATION = 20.0
 """Longest sweep, s (issue 10: one period of the trajectory, at most 20 s)."""
 STATIC_DURATION = 5.0
@@ -31,9 +30,8 @@ PAPER_CASES = ("case1", "case2", "case3", "case4")
 
 
 def _targets():
-    # The app's preset trajectories: the one import of app.targets in this package (the module may move in
-    # the app's redesign).
-    from app import targets
+    # The app's preset trajectories: the one import of app.session.targets in this package.
+    from app.session import targets
 
     return targets
 

@@ -27,6 +27,8 @@ LESSONS_FILE = Path(__file__).with_name("lessons.toml")
 """The bundled lessons."""
 
 METHODS = ("fi", "dls", "pinv", "transpose")
+GHOSTS = ("dls", "pinv")
+"""The comparison arms the demo has (``app.session.arms.GHOST_METHODS``)."""
 TASKS = ("position", "pose")
 PLOTS = ("error", "orientation", "speed", "manipulability", "sigma")
 GAINS = {
@@ -194,7 +196,7 @@ def _scene(where: str, raw: dict[str, Any]) -> Scene:
         raise LessonError(f"{where}: method = {texts['method']!r} is not one of {', '.join(METHODS)}")
     if texts["task"] is not None and texts["task"] not in TASKS:
         raise LessonError(f"{where}: task = {texts['task']!r} is not one of {', '.join(TASKS)}")
-    ghosts = _names(where, raw, "ghosts", METHODS) if "ghosts" in raw else None
+    ghosts = _names(where, raw, "ghosts", GHOSTS) if "ghosts" in raw else None
     if ghosts is not None and (texts["method"] or "fi") in ghosts:
         raise LessonError(f"{where}: ghosts {list(ghosts)} include the main method {texts['method'] or 'fi'!r}")
     gains = {key: _number(where, raw, key, *GAINS[key]) for key in GAINS if key in raw}

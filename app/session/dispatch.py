@@ -298,3 +298,14 @@ HANDLERS: dict[type, Callable[[Session, Any], None]] = {
     Loaded: loaded,
 }
 """Command type -> what it does."""
+
+
+def _register_teaching() -> None:
+    # The teaching commands (issue 10) live in their own module, which calls the functions above: it is
+    # imported once this module is complete.
+    from app.session import teach_dispatch
+
+    HANDLERS.update(teach_dispatch.HANDLERS)
+
+
+_register_teaching()

@@ -17,8 +17,11 @@ import fi_core as fc
 from app.session import diagnostics, targets
 from app.session.arms import method_label
 from app.session.diagnostics import Diagnostics
+from app.session.filter_watch import FilterFrame
 from app.session.history import HistoryView
+from app.session.lesson_player import LessonFrame
 from app.session.session import Session
+from app.session.sweep_runner import SweepFrame
 from app.session.units import w_unit
 
 GHOST_APART = 0.01
@@ -142,6 +145,16 @@ class Frame:
     """Length unit the session runs in ("m", or "cm" in Case III); everything here is in metres."""
     history: HistoryView
     """The recorded rows up to this frame (plots, trails)."""
+    filter_open: bool = False
+    """Whether the filter view is open (its analysis may still be pending)."""
+    filter: FilterFrame | None = None
+    """The filter view's analysis of the main arm (None while the view is closed)."""
+    sweep: SweepFrame | None = None
+    """The gain map: progress, then the last result."""
+    plots: tuple[str, ...] = ()
+    """Charts shown (names of ``app.lessons.lesson.PLOTS``); empty: all."""
+    lesson: LessonFrame | None = None
+    """The lesson step shown in the Lesson panel."""
 
     @property
     def position_only(self) -> bool:
@@ -240,6 +253,11 @@ class FrameBuilder:
             loading=s.loading,
             units=u.name,
             history=s.recorder.view(),
+            filter_open=s.teaching.filter.open,
+            filter=s.teaching.filter.frame,
+            sweep=s.teaching.sweeps.frame,
+            plots=s.teaching.plots,
+            lesson=s.teaching.lessons.frame,
         )
 
 

@@ -252,6 +252,7 @@ class Runner:
                 logger.error("the simulation thread did not stop within %.1f s", timeout)
             self._thread = None
         self._loader.wait_idle(timeout)
+        self._session.teaching.close()
 
     def _run(self) -> None:
         while not self._stop.is_set():
@@ -275,6 +276,8 @@ class Runner:
 
     def _publish(self) -> None:
         s = self._session
-        self._rate.update(self._clock(), s.recorder.time(s.arms.main.t), s.steps, s.playing)
+        now = self._clock()
+        self._rate.update(now, s.recorder.time(s.arms.main.t), s.steps, s.playing)
+        s.teaching.update(s, now)
         self._seq += 1
         self.frame = self._builder.build(s, self._seq, self._applied, (self._rate.rtf, self._rate.step_rate))

@@ -104,6 +104,11 @@ class Session:
         self.obstacle_version = 0
         self.case = CasePlayer()
         self._case_titles: dict[str, str] | None = None
+        self.last_main_snapshot: fc.Snapshot | None = None
+        """The main arm's latest step (the filter view analyses it)."""
+        from app.session.teaching import Teaching  # its sweep imports app.sweep, which imports this module
+
+        self.teaching = Teaching()
         label = next((k for k, v in self.robot_choices.items() if tuple(v) == tuple(model_source)), None)
         if label is None:
             label = model.name
@@ -140,6 +145,7 @@ class Session:
         link ``ee_link``; the ghosts enabled so far stay enabled."""
         ghosts = self.arms.ghosts if hasattr(self, "arms") else self._ghosts
         self.arms = ArmSet(self.chain, q, self.chain.link_index(ee_link), ee_point, ghosts)
+        self.last_main_snapshot = None
         self.push_params(self.params, self.obstacle)
 
     def load_model(self, source: str, ee_link: str | None) -> Any:
@@ -241,6 +247,7 @@ class Session:
         except ArmStepError as exc:
             self.pause_with_error(str(exc))
             return
+        self.last_main_snapshot = snaps["main"]
         if self.recorder.due(snaps["main"].t):
             for name, snap in snaps.items():
                 self.recorder.record(name, snap, self.arms.sims[name].params, self.units, self.arms.offsets[name])

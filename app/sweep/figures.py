@@ -53,9 +53,34 @@ def _norm(values: np.ndarray, log: bool):
 
 def plot_sweep(result: SweepResult, path: str | Path) -> Path:
     """Draw the heat maps into ``path`` (PNG) and return it."""
+    fig = _draw(result, column=False)
+    path = Path(path)
+    fig.savefig(path, dpi=DPI, format="png")
+    plt.close(fig)
+    return path
+
+
+def render_sweep(result: SweepResult, column: bool = True) -> np.ndarray:
+    """The heat maps as an (H, W, 3) uint8 RGB image (for the browser's panel): stacked in a column, or in a row.
+
+    The column of panels fits a narrow side panel; at ``DPI`` it is 368 px wide.
+    """
+    fig = _draw(result, column=column)
+    fig.set_dpi(DPI)
+    fig.canvas.draw()
+    image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    plt.close(fig)
+    return image
+
+
+def _draw(result: SweepResult, column: bool):
     grid = result.grid
     panels = [p for p in PANELS if p[0] in result.metrics]
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 4.0), squeeze=False, layout="constrained")
+    shape, size = (
+        ((len(panels), 1), (4.6, 3.6 * len(panels))) if column else ((1, len(panels)), (4.6 * len(panels), 4.0))
+    )
+    fig, axes = plt.subplots(*shape, figsize=size, squeeze=False, layout="constrained")
+    axes = axes.reshape(1, -1)
     xe, ye = _edges(grid.x), _edges(grid.y)
     best = result.best
     for ax, (name, title, log) in zip(axes[0], panels, strict=True):
@@ -79,7 +104,4 @@ def plot_sweep(result: SweepResult, path: str | Path) -> Path:
             ax.plot([bx], [by], "o", mfc="none", mec="white", markersize=11, mew=2, label="best")
     axes[0][0].legend(loc="lower left", fontsize=7, framealpha=0.6)
     fig.suptitle(f"{result.label}: {result.duration:g} s, {grid.size} cells", fontsize=11)
-    path = Path(path)
-    fig.savefig(path, dpi=DPI, format="png")
-    plt.close(fig)
-    return path
+    return fig

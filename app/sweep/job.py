@@ -44,8 +44,9 @@ class Progress:
     """E.g. "36/144 cells, t = 4.20 s"."""
 
 
-def _work(scenario: Scenario, grid: Grid, out, cancel) -> None:
-    """The worker process's body: run the sweep, stream progress, send the outcome."""
+def _work(scenario: Scenario, grid: Grid, out, cancel, figure: bool = False) -> None:
+    """The worker process's body: run the sweep, stream progress, send the outcome (and its heat maps as an
+    RGB image when ``figure``: matplotlib runs here, never in the app's process)."""
     from app.sweep.engine import run_sweep
 
     last = [0.0]
@@ -63,7 +64,12 @@ def _work(scenario: Scenario, grid: Grid, out, cancel) -> None:
     except Exception as exc:  # the parent reports it; the worker must not die silently
         out.put(("error", f"{type(exc).__name__}: {exc}"))
     else:
-        out.put(("result", result))
+        image = None
+        if figure:
+            from app.sweep.figures import render_sweep
+
+            image = render_sweep(result)
+        out.put(("result", result, image))
 
 
 class SweepJob:
@@ -73,23 +79,29 @@ class SweepJob:
         scenario: What to run (must pickle: a chain, parameters and a reference).
         grid: The gains and their values.
         context: Start method, one of :data:`CONTEXTS`.
+        figure: Also draw the heat maps in the worker (:attr:`image`, (H, W, 3) uint8) once the sweep is done.
 
     Raises:
         fi_core.InvalidParameterError: unknown context.
     """
 
-    def __init__(self, scenario: Scenario, grid: Grid, context: str = "spawn") -> None:
+    def __init__(self, scenario: Scenario, grid: Grid, context: str = "spawn", figure: bool = False) -> None:
         check_choice("start method", context, CONTEXTS)
         ctx = mp.get_context(context)
         self._queue = ctx.Queue()
         self._cancel = ctx.Event()
         self._process = ctx.Process(
-            target=_work, args=(scenario, grid, self._queue, self._cancel), name="fi-demo-sweep", daemon=True
+            target=_work,
+            args=(scenario, grid, self._queue, self._cancel, bool(figure)),
+            name="fi-demo-sweep",
+            daemon=True,
         )
         self._lock = threading.Lock()
         self._state = "running"
         self._progress = Progress(0.0, "starting the worker")
         self._result: SweepResult | None = None
+        self.image = None
+        """The heat maps, (H, W, 3) uint8, once done (only with ``figure``)."""
         self._error: str | None = None
         self._process.start()
 
@@ -183,6 +195,7 @@ class SweepJob:
             self._progress = Progress(float(message[1]), str(message[2]))
         elif kind == "result":
             self._result = message[1]
+            self.image = message[2] if len(message) > 2 else None
             self._progress = Progress(1.0, self._progress.message)
             self._state = "done"
         elif kind == "cancelled":

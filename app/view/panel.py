@@ -25,6 +25,7 @@ from app.view.bindings import Bindings
 from app.view.plots import Plots
 from app.view.scene import Scene
 from app.view.status import rate_text, status_text
+from app.view.teach_panel import TeachPanels
 
 GAMMA_EXPONENT_RANGE = (0.0, 10.0)
 """Gamma slider: 10^0 .. 10^10 1/(s m^2) (the paper's cm gains are 1e4 and 2.5e5 in SI)."""
@@ -86,10 +87,12 @@ class Panel:
         _simulation_folder(self, frame)
         self.panel_plots = gui.add_panel()
         self.tab_plots = self.panel_plots.add_tab("Plots: last 10 s", viser.Icon.CHART_LINE)
+        self.teach = TeachPanels(server, self.bindings, self.tab_plots, frame)  # issue 10: above the plots
         self.plots = Plots(gui, self.tab_plots)
         self.panel_plots.dock_left()
         self.panel_plots.set_width(PLOTS_WIDTH)
         gui.main_panel.dock_right()  # the 3D view in between, nothing floating over it
+        self.teach.add_folders(frame)  # issue 10: Lessons, Gain map
         with gui.add_folder("Export", expand_by_default=False):
             gui.add_markdown("The last run (up to 2 min at 100 Hz, every arm): t, q, q̇, target, errors, w, speeds. SI.")
             self.gui_export = gui.add_button("Download CSV", icon=viser.Icon.DOWNLOAD)
@@ -161,6 +164,7 @@ class Panel:
         self.gui_dls_w0.hint = f"DLS damps when the manipulability w < w0 ({frame.w_unit}; the slider shows log10 w0)"
         self.gui_play.icon = viser.Icon.PLAYER_PAUSE if frame.playing else viser.Icon.PLAYER_PLAY
         self.plots.update(frame)
+        self.teach.refresh(frame)
 
 
 def _locked(index: int, frame: Frame) -> bool | None:

@@ -49,7 +49,25 @@ def charts(frame: Frame) -> tuple[Chart, ...]:
         Chart("manipulability", f"manipulability w [{frame.w_unit}]", False, False, 1e-3),
         Chart("speed_commanded", "commanded ‖q̇‖ before the limit [rad/s] (log)", True, False, 1.0),
         Chart("residual", "‖K Θ − I‖ of the FI estimate", False, True, 1e-3),
+        Chart("sigma_min", "σ_min, smallest singular value of K", False, False, 1e-3),
     )
+
+
+CHOSEN = {
+    "error": "error_position",
+    "orientation": "error_orientation",
+    "speed": "speed_commanded",
+    "manipulability": "manipulability",
+    "sigma": "sigma_min",
+}
+"""A lesson's plot name (``app.lessons.lesson.PLOTS``) -> its chart's column."""
+
+
+def shown(chart: Chart, frame: Frame) -> bool:
+    """Whether a chart is shown: the ones the frame chooses (all when it chooses none); e_o not for a position task."""
+    if chart.column == "error_orientation" and frame.position_only:
+        return False
+    return not frame.plots or chart.column in {CHOSEN[name] for name in frame.plots}
 
 
 def tick_label(value: float) -> str:
@@ -139,7 +157,8 @@ class Plots:
         if key != self._key:
             self._build(frame, arms)
             self._key = key
-        self.handles["error_orientation"].visible = not frame.position_only
+        for chart in charts(frame):
+            self.handles[chart.column].visible = shown(chart, frame)
         history = frame.history
         rows = int(WINDOW_SECONDS / history.record_period)
         tables = {a: history.buffers[a].last(rows) for a, _ in arms}

@@ -30,6 +30,7 @@ import viser
 import fi_core as fc
 from app.session.frame import Frame
 from app.view import camera, handlers
+from app.view.filter_panel import FilterArrow
 from app.view.robot_view import RobotView
 
 logger = logging.getLogger(__name__)
@@ -98,7 +99,9 @@ class Scene:
         for ghost in ("dls", "pinv"):
             self.robots[ghost] = RobotView(self.server, robot.model, f"/ghost_{ghost}", COLORS[ghost])
         self._build_markers(0.12 * reach)
+        self.filter_arrow = FilterArrow(self.server, 0.12 * reach)
         self._nodes = [grid, self.ee_frame, self.target, self.obstacle, self.control_points, self.ellipsoid]
+        self._nodes.append(self.filter_arrow)
         self._nodes += list(self.trails.values())
         self._robot = robot
         self._trail_sent: dict[str, np.ndarray] = {}
@@ -192,6 +195,7 @@ class Scene:
             self._render_target(frame)
             self._render_obstacle(frame)
             self._render_ellipsoid(frame)
+            self.filter_arrow.render(frame.filter)
             if trails is not None:
                 self._render_trails(frame, trails)
             elif not self.show_trails:

@@ -1,0 +1,65 @@
+"""Commands of the teaching and tuning tools (issue 10): the filter view, the plots shown, the gain map, lessons.
+
+Like :mod:`app.session.commands`, each is a frozen value (plain numbers, strings, tuples; SI units) that the
+runner applies between two steps (:mod:`app.session.teach_dispatch` says what each does), and applying one
+twice is applying it once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class SetFilterView:
+    """Open or close the filter view (its numbers are computed only while it is open)."""
+
+    open: bool
+
+
+@dataclass(frozen=True)
+class SetPlots:
+    """Which charts the plots panel shows: names of ``app.lessons.lesson.PLOTS``; empty: all of them."""
+
+    names: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class StartSweep:
+    """Run the gain map of the current scenario in a worker process (one sweep at a time)."""
+
+    x: str = "gamma"
+    """Gain along the x axis (``app.sweep.grid.GAINS``)."""
+    y: str = "lambda_p"
+    nx: int = 12
+    """Values along x, 1 to 64."""
+    ny: int = 12
+    duration: float | None = None
+    """Simulated seconds (None: one period of the trajectory, 5 s towards a static target, at most 20 s)."""
+
+
+@dataclass(frozen=True)
+class CancelSweep:
+    """Stop the running sweep (nothing happens when none runs)."""
+
+
+@dataclass(frozen=True)
+class ApplySweepCell:
+    """Set the gains of a cell of the last gain map: ``(iy, ix)``, or the best cell by its score when None."""
+
+    cell: tuple[int, int] | None = None
+
+
+@dataclass(frozen=True)
+class SelectLesson:
+    """Show a lesson's step (0-based) in the Lesson panel; nothing in the scene changes."""
+
+    lesson: str
+    """The lesson's id (``app.lessons``)."""
+    step: int = 0
+
+
+@dataclass(frozen=True)
+class SetUpLessonStep:
+    """Apply the scene of the step shown (robot, preset, target or case, method, ghosts, task, gains, obstacle,
+    plots, filter view), starting from the robot's defaults."""

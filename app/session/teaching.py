@@ -1,0 +1,34 @@
+"""The session's teaching and tuning state (issue 10), in one place: the filter view, the plots shown, the
+gain map and the lesson shown.
+
+:class:`Teaching` is held by the :class:`app.session.session.Session` (``session.teaching``), changed only by
+the commands of :mod:`app.session.teach_commands` (applied by :mod:`app.session.teach_dispatch`), updated by
+the runner after each batch of steps (:meth:`Teaching.update`, against the runner's clock) and read into
+every :class:`app.session.frame.Frame`.
+"""
+
+from __future__ import annotations
+
+from app.session.filter_watch import FilterWatch
+from app.session.lesson_player import LessonCursor
+from app.session.sweep_runner import SweepRunner
+
+
+class Teaching:
+    """The filter view, the plots shown, the gain map and the lesson cursor of one session."""
+
+    def __init__(self) -> None:
+        self.filter = FilterWatch()
+        self.sweeps = SweepRunner()
+        self.plots: tuple[str, ...] = ()
+        """Names of ``app.lessons.lesson.PLOTS`` the plots panel shows; empty: all."""
+        self.lessons = LessonCursor()
+
+    def update(self, session, now: float) -> None:
+        """After a batch of steps: the filter view's analysis and the sweep's progress, each at most 10 Hz."""
+        self.filter.update(session, now)
+        self.sweeps.poll(now)
+
+    def close(self) -> None:
+        """Stop the sweep's worker, if any."""
+        self.sweeps.close()

@@ -1,0 +1,43 @@
+"""The teaching and tuning panels of issue 10, built and refreshed together: the filter view (in the plots
+panel, above the charts), the Lessons and the Gain map folders (in the controls)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import viser
+
+from app.session.frame import Frame
+from app.view.bindings import Bindings
+from app.view.filter_panel import FilterPanel
+from app.view.lesson_panel import LessonPanel
+from app.view.sweep_panel import SweepPanel
+
+
+class TeachPanels:
+    """The filter view now (in ``plots_container``); the folders when :meth:`add_folders` is called.
+
+    Args:
+        server: The viser server.
+        bindings: The panel's bindings.
+        plots_container: The plots panel's tab.
+        frame: The first frame.
+    """
+
+    def __init__(self, server: viser.ViserServer, bindings: Bindings, plots_container: Any, frame: Frame) -> None:
+        self._gui = server.gui
+        self._bindings = bindings
+        self.filter = FilterPanel(server.gui, plots_container, bindings, frame)
+        self.lessons: LessonPanel | None = None
+        self.sweep: SweepPanel | None = None
+
+    def add_folders(self, frame: Frame) -> None:
+        """The Lessons and Gain map folders, where the controls are being built."""
+        self.lessons = LessonPanel(self._gui, self._bindings, frame)
+        self.sweep = SweepPanel(self._gui, self._bindings, frame)
+
+    def refresh(self, frame: Frame) -> None:
+        self.filter.refresh(frame)
+        for part in (self.lessons, self.sweep):
+            if part is not None:
+                part.refresh(frame)

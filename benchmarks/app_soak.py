@@ -7,6 +7,11 @@ RTF range, the mean CPU and the RSS at start and end.
 
     python3 benchmarks/app_soak.py --robot ur5 --minutes 10
     python3 benchmarks/app_soak.py --robot panda --minutes 2 --ghosts none
+    python3 benchmarks/app_soak.py --robot ur5 --minutes 3 --every 5 --sweep   # RTF while gain maps run
+
+With ``--sweep`` the script presses the Gain map folder's *Sweep* button in the page (12 x 12 cells of one
+period of the trajectory, the default) and presses it again whenever a sweep is done, so that a sweep's worker
+process runs during the whole measurement; each sample says whether a sweep was running.
 
 Linux only (/proc). Never downloads anything: the browser is /usr/bin/chromium.
 """
@@ -91,6 +96,14 @@ def start_server(args: argparse.Namespace) -> tuple[subprocess.Popen, str]:
     raise SystemExit(f"the server did not print its URL (exit code {proc.poll()})")
 
 
+def keep_sweeping(page, sweeps: list[int]) -> None:
+    """Press *Sweep* unless a sweep is running (the button is disabled while one runs)."""
+    button = page.get_by_role("button", name="Sweep", exact=True)
+    if button.is_enabled():
+        button.click()
+        sweeps[0] += 1
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", default="ur5")
@@ -98,13 +111,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--every", type=float, default=30.0, help="seconds between samples")
     parser.add_argument("--scenario", default="line through singularity", help="target source ('drag' = static)")
     parser.add_argument("--ghosts", default="dls,pinv")
+    parser.add_argument("--sweep", action="store_true", help="keep a 12 x 12 gain map running (issue 10)")
     args = parser.parse_args(argv)
     if not Path(CHROMIUM).exists():
         raise SystemExit(f"{CHROMIUM} not found: install Debian's chromium (apt-get install chromium)")
     from playwright.sync_api import sync_playwright
 
     proc, url = start_server(args)
-    samples: list[tuple[float, float, float, float | None]] = []
+    samples: list[tuple[float, float, float, float | None, bool]] = []
     try:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
@@ -112,6 +126,10 @@ def main(argv: list[str] | None = None) -> int:
             page.goto(url)
             page.get_by_text("Filtered Inverse kinematics").first.wait_for(timeout=60_000)
             time.sleep(5.0)  # let the page settle (meshes, first plots)
+            sweeps = [0]
+            if args.sweep:
+                page.get_by_text("Gain map", exact=True).first.click()
+                keep_sweeping(page, sweeps)
             t0 = time.time()
             cpu0, wall0, chrome0 = cpu_seconds(proc.pid), time.time(), browser_cpu_seconds(proc.pid)
             rss0 = rss_mib(proc.pid)
@@ -129,10 +147,16 @@ def main(argv: list[str] | None = None) -> int:
                 rtf = float(match.group(1)) if match else None
                 cost = COST_PATTERN.search(text)
                 rss = rss_mib(proc.pid)
-                samples.append((wall1 - t0, cpu, rss, rtf))
+                sweeping = "Sweeping:" in text
+                if args.sweep:
+                    keep_sweeping(page, sweeps)
+                samples.append((wall1 - t0, cpu, rss, rtf, sweeping))
                 shown = rtf if rtf is not None else float("nan")
                 step = cost.group(1) if cost else "-"
-                print(f"{wall1 - t0:7.0f} {shown:6.2f} {cpu:7.1f} {rss:8.1f} {step:>8} {chrome:14.0f}", flush=True)
+                mark = f" {'sweeping' if sweeping else 'idle':>9}" if args.sweep else ""
+                print(
+                    f"{wall1 - t0:7.0f} {shown:6.2f} {cpu:7.1f} {rss:8.1f} {step:>8} {chrome:14.0f}{mark}", flush=True
+                )
             shot = REPO / "test-output" / f"soak_{args.robot}.png"
             shot.parent.mkdir(exist_ok=True)
             page.screenshot(path=str(shot))
@@ -146,6 +170,13 @@ def main(argv: list[str] | None = None) -> int:
     rtfs = [s[3] for s in samples if s[3] is not None]
     cpus = [s[1] for s in samples]
     load = Path("/proc/loadavg").read_text().split()[:3]
+    if args.sweep:
+        during = [s[3] for s in samples if s[3] is not None and s[4]]
+        mean = statistics.fmean(during) if during else float("nan")
+        print(
+            f"during a sweep ({sweeps[0]} started, {len(during)} samples): "
+            f"RTF min {min(during, default=float('nan')):.2f} mean {mean:.2f}"
+        )
     print(
         f"summary {args.robot}: {args.minutes:g} min (load average {' '.join(load)} on {os.cpu_count()} CPUs), "
         f"RTF min {min(rtfs, default=float('nan')):.2f} "

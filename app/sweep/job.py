@@ -27,6 +27,8 @@ CONTEXTS = ("spawn", "forkserver")
 """Start methods allowed for the worker (never "fork": the app has threads)."""
 STATES = ("running", "done", "cancelled", "failed")
 PROGRESS_PERIOD = 0.05
+NICENESS = 19
+"""The worker's ``os.nice`` increment: the lowest priority, so it runs on the time the demo leaves."""
 """Seconds between two progress messages of the worker (the engine reports more often)."""
 
 
@@ -47,8 +49,13 @@ class Progress:
 def _work(scenario: Scenario, grid: Grid, out, cancel, figure: bool = False) -> None:
     """The worker process's body: run the sweep, stream progress, send the outcome (and its heat maps as an
     RGB image when ``figure``: matplotlib runs here, never in the app's process)."""
+    import os
+
     from app.sweep.engine import run_sweep
 
+    # Background work: the live simulation (and the browser) come first when the machine is busy. On 2
+    # shared cores a worker at the same priority halves the demo's real-time factor.
+    os.nice(NICENESS)
     last = [0.0]
 
     def progress(fraction: float, message: str) -> None:

@@ -1,0 +1,103 @@
+"""Regenerate ``docs/figures/app_filter_view.png`` and ``docs/figures/app_gain_map.png`` (issue 10).
+
+    python3 docs/make_teach_screenshots.py [--out-dir docs/figures]
+
+Starts the demo in-process on the UR5, opens it in Debian's headless Chromium at 1280 x 720, and
+
+* sets up the lesson "What the filtered inverse filters", step 1 (line through singularity, pinv ghost, the
+  filter view open), waits until the weakest direction is filtered out (ρ < 0.5 near the base axis), pauses
+  and takes the first shot;
+* runs a 12 x 12 gain map (Γ x Λ_p, one period of that trajectory) from the Gain map folder's *Sweep* button
+  and, once it is done, takes the second shot with the heat maps in view.
+
+Each PNG is re-encoded with a 128-colour palette to stay under 200 kB.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from tests.browser_flags import CHROMIUM, CHROMIUM_ARGS  # noqa: E402  (one list for every script)
+
+
+def save_small(png: bytes, path: Path) -> None:
+    """Write a screenshot as a 128-colour PNG (a fraction of the size of the full-colour one)."""
+    import io
+
+    from PIL import Image
+
+    Image.open(io.BytesIO(png)).convert("RGB").quantize(colors=128).save(path, optimize=True)
+    print(f"wrote {path} ({path.stat().st_size / 1024:.0f} kB)")
+
+
+def wait(predicate, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(0.05)
+    raise SystemExit(f"timed out waiting for {what}")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out-dir", default=str(REPO / "docs" / "figures"))
+    args = parser.parse_args()
+    out = Path(args.out_dir)
+
+    from playwright.sync_api import sync_playwright
+
+    from app import server
+    from app.session import teach_commands as tc
+    from app.session.commands import SetPlaying
+
+    srv, demo = server.start(server.build_parser().parse_args(["--port", "0"]))
+    runner = demo.runner
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+            page = browser.new_page(viewport={"width": 1280, "height": 720})
+            page.goto(f"http://127.0.0.1:{srv.get_port()}")
+            page.get_by_text("FI composite (eq. 18)").first.wait_for(timeout=60_000)
+            notice = page.get_by_text("Software WebGL rendering detected").first
+            notice.wait_for(timeout=10_000)
+            page.locator(".mantine-Notification-closeButton").first.click()
+
+            runner.submit(tc.SelectLesson("filtering", 0))
+            runner.submit(tc.SetUpLessonStep())
+
+            def filtered() -> bool:
+                f = runner.frame.filter
+                return f is not None and runner.frame.t > 1.0 and f.fi_fraction[f.weakest] < 0.5
+
+            wait(filtered, 120, "the weakest direction to be filtered out")
+            runner.submit(SetPlaying(False))
+            page.get_by_text("the FI is not inverting it").first.wait_for(timeout=20_000)
+            time.sleep(1.0)  # the paused frame's plots and arrow reach the page
+            save_small(page.screenshot(), out / "app_filter_view.png")
+
+            runner.submit(SetPlaying(True))
+            page.get_by_text("Gain map", exact=True).first.click()
+            page.get_by_role("button", name="Sweep", exact=True).click()
+            page.get_by_text("Done:").first.wait_for(timeout=300_000)
+            image = page.locator("img[src^='blob:']").first
+            image.wait_for(timeout=30_000)
+            image.scroll_into_view_if_needed()
+            time.sleep(1.0)
+            save_small(page.screenshot(), out / "app_gain_map.png")
+            print(runner.frame.sweep.message)
+            browser.close()
+    finally:
+        demo.stop()
+        srv.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -96,6 +96,13 @@ def start_server(args: argparse.Namespace) -> tuple[subprocess.Popen, str]:
     raise SystemExit(f"the server did not print its URL (exit code {proc.poll()})")
 
 
+def dismiss_notices(page) -> None:
+    """Close the browser's notifications (e.g. "Software WebGL rendering detected"), if any."""
+    buttons = page.locator(".mantine-Notification-closeButton")
+    for i in range(buttons.count()):
+        buttons.nth(i).click()
+
+
 def keep_sweeping(page, sweeps: list[int]) -> None:
     """Press *Sweep* unless a sweep is running (the button is disabled while one runs)."""
     button = page.get_by_role("button", name="Sweep", exact=True)
@@ -128,6 +135,7 @@ def main(argv: list[str] | None = None) -> int:
             time.sleep(5.0)  # let the page settle (meshes, first plots)
             sweeps = [0]
             if args.sweep:
+                dismiss_notices(page)  # the software-WebGL notice covers the bottom of the controls
                 page.get_by_text("Gain map", exact=True).first.click()
                 keep_sweeping(page, sweeps)
             t0 = time.time()

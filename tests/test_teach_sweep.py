@@ -4,6 +4,7 @@ applying a cell sets its gains in force. Every wait polls with a deadline."""
 
 from __future__ import annotations
 
+import os
 import re
 import time
 
@@ -18,6 +19,7 @@ from app.session import sweep_runner
 from app.session import teach_commands as tc
 from app.session.runner import Runner
 from app.sweep import grid as grid_mod
+from app.sweep import job
 
 
 def wait_sweep(runner: Runner, predicate, timeout: float = 120.0):
@@ -128,6 +130,7 @@ def test_progress_cancel_and_one_sweep_at_a_time(runner):
     frame = wait_sweep(runner, lambda f: f.sweep.fraction > 0.0, timeout=60)
     assert frame.sweep.state == "running" and "cells" in frame.sweep.message
     worker = runner.session.teaching.sweeps.job
+    assert os.getpriority(os.PRIO_PROCESS, worker.pid) == job.NICENESS  # the live simulation comes first
     runner.submit(tc.StartSweep("gamma", "lambda_p", 2, 2, 0.1))
     frame = runner.process_pending()
     assert "a sweep is already running" in frame.notice

@@ -46,6 +46,17 @@ class Progress:
     """E.g. "36/144 cells, t = 4.20 s"."""
 
 
+def _lower_priority(pid: int) -> None:
+    """Background work: the live simulation (and the browser) come first when the machine is busy. On 2 shared
+    cores a worker at the demo's priority halves its real-time factor."""
+    import os
+
+    try:
+        os.setpriority(os.PRIO_PROCESS, pid, max(NICENESS, os.getpriority(os.PRIO_PROCESS, pid)))
+    except (OSError, AttributeError):  # not permitted, or not a POSIX system: run at the normal priority
+        pass
+
+
 def _work(scenario: Scenario, grid: Grid, out, cancel, figure: bool = False) -> None:
     """The worker process's body: run the sweep, stream progress, send the outcome (and its heat maps as an
     RGB image when ``figure``: matplotlib runs here, never in the app's process)."""
@@ -53,9 +64,7 @@ def _work(scenario: Scenario, grid: Grid, out, cancel, figure: bool = False) -> 
 
     from app.sweep.engine import run_sweep
 
-    # Background work: the live simulation (and the browser) come first when the machine is busy. On 2
-    # shared cores a worker at the same priority halves the demo's real-time factor.
-    os.nice(NICENESS)
+    _lower_priority(os.getpid())  # the parent did already, unless it could not
     last = [0.0]
 
     def progress(fraction: float, message: str) -> None:
@@ -111,6 +120,7 @@ class SweepJob:
         """The heat maps, (H, W, 3) uint8, once done (only with ``figure``)."""
         self._error: str | None = None
         self._process.start()
+        _lower_priority(self._process.pid)  # at once, before the worker's imports (a second or so of CPU)
 
     # ------------------------------------------------------------------ reading
     @property
@@ -122,6 +132,11 @@ class SweepJob:
     def progress(self) -> Progress:
         """The latest progress received (as of the last :meth:`poll` or :meth:`wait`)."""
         return self._progress
+
+    @property
+    def pid(self) -> int | None:
+        """The worker process's id."""
+        return self._process.pid
 
     @property
     def worker_alive(self) -> bool:

@@ -61,11 +61,11 @@ def test_rho_converges_to_one_on_a_regular_pose_in_the_running_session(clocked):
     np.testing.assert_allclose(f.tau, 1.0 / (2 * 100.0 * f.sigma**2), rtol=1e-9)  # composite law
     np.testing.assert_allclose(f.pinv_gain, 1.0 / f.sigma, rtol=1e-12)
     assert f.weakest == 5 and "inverted like pinv" in f.text
-    # The arrow starts at the controlled point, along a unit direction scaled by sigma_min (or the floor).
+    # The arrow starts at the controlled point, along a unit direction, longer by sigma_min x 1 rad.
     np.testing.assert_allclose(f.arrow_start, frame.ee_position, atol=1e-12)
     reach = frame.robot.geometry.reach
-    expected = max(filter_watch.ARROW_SCALE * f.sigma[5], filter_watch.ARROW_FLOOR * reach)
-    assert np.linalg.norm(f.arrow_vector) in (pytest.approx(expected), 0.0)
+    expected = filter_watch.ARROW_BASE * reach + filter_watch.ARROW_SCALE * f.sigma[5]
+    assert np.linalg.norm(f.arrow_vector) == pytest.approx(expected)  # the UR5's weakest direction has a linear part
 
 
 def test_the_analysis_runs_at_most_ten_times_per_second_of_the_runners_clock(clocked):

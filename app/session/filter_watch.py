@@ -23,11 +23,11 @@ from fi_core.filter_analysis import FilterAnalysis, analyze_snapshot, describe_d
 
 PERIOD = 0.1
 """Seconds of the runner's clock between two analyses (10 Hz at most)."""
-ARROW_SCALE = 0.25
-"""Arrow length per unit of σ_min, m per (m/rad): the displacement of a 0.25 rad move along v_min (the same
-scale as the manipulability ellipsoid)."""
-ARROW_FLOOR = 0.03
-"""Shortest arrow drawn, as a fraction of the reach, so the direction stays visible where σ_min → 0."""
+ARROW_SCALE = 1.0
+"""Arrow length per unit of σ_min, m per (m/rad): the displacement of a 1 rad move along v_min."""
+ARROW_BASE = 0.3
+"""Length of the arrow at σ_min = 0, as a fraction of the reach: it sticks out of the target's gizmo (0.3 x
+reach) so that the direction stays visible exactly where it matters, at the singularity."""
 
 
 @dataclass(frozen=True, eq=False)  # array fields: compare by identity
@@ -59,8 +59,8 @@ class FilterFrame:
     arrow_start: np.ndarray
     """(3,) where the arrow starts: the controlled point, m (world)."""
     arrow_vector: np.ndarray
-    """(3,) the arrow: along the linear part of the weakest u_i, length ARROW_SCALE·σ_min (at least
-    ARROW_FLOOR·reach), m; zeros when that direction has no linear part (then it is hidden)."""
+    """(3,) the arrow: along the linear part of the weakest u_i, length ARROW_BASE·reach + ARROW_SCALE·σ_min, m;
+    zeros when that direction has no linear part (then it is hidden)."""
 
 
 def analyze_in_si(snapshot: fc.Snapshot, params: fc.SimulationParams, units: Units) -> FilterAnalysis:
@@ -98,7 +98,7 @@ def to_frame(analysis: FilterAnalysis, t: float, method: str, start: np.ndarray,
     """A :class:`FilterFrame` from an analysis (SI), the controlled point ``start`` (m) and the reach (m)."""
     fi = method == "fi"
     sigma = np.asarray(analysis.sigma, dtype=float)
-    length = max(ARROW_SCALE * float(sigma[int(analysis.weakest)]), ARROW_FLOOR * reach)
+    length = ARROW_BASE * reach + ARROW_SCALE * float(sigma[int(analysis.weakest)])
     direction = np.asarray(analysis.arrow_direction, dtype=float)
     vector = direction * length
     start = np.asarray(start, dtype=float)

@@ -100,9 +100,9 @@ class FilterArrow:
             "/filter_arrow",
             np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]]),
             ARROW_COLOR,
-            shaft_radius=size / 25,
-            head_radius=size / 10,
-            head_length=size / 5,
+            shaft_radius=size / 20,
+            head_radius=size / 8,
+            head_length=size / 4,
             visible=False,
         )
         self.shown: tuple[np.ndarray, np.ndarray] | None = None

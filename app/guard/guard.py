@@ -1,0 +1,256 @@
+"""``install_guard(server)``: what a browser may do to the demo, enforced at viser's websocket.
+
+The guard sits between the network and viser 1.1.1: it refuses websockets from foreign pages, drops every
+incoming message that is malformed or not allowed (before viser decodes it), answers a dropped widget value
+or gizmo pose with the one in force, rate-limits chosen widgets per client, and drops clients that stop
+reading. See docs/app.md, "Security model".
+"""
+
+from __future__ import annotations
+
+import asyncio
+import ctypes
+import ctypes.util
+import dataclasses
+import logging
+import threading
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import viser
+
+from app.guard import viser_hooks
+from app.guard.inbound import ClientState, DroppedMessageError, InboundFilter, InboundLimits
+from app.guard.origin import OriginPolicy
+from app.guard.token_bucket import Clock, KeyedBuckets, RateLimit
+
+logger = logging.getLogger("app.guard")
+
+REFUSED_ORIGIN_CODE = 1008
+"""Websocket close code "policy violation": a foreign origin, too many clients, a stalled reader."""
+
+
+@dataclasses.dataclass(frozen=True)
+class GuardLimits:
+    """The guard's bounds (defaults fit the demo on a 2-core machine; see the load section of docs/app.md).
+
+    Attributes:
+        inbound: What one browser may send.
+        max_clients: Websockets served at once; more are refused (the simulation's share of the CPU).
+        max_message_bytes: Largest incoming frame, bytes.
+        stall_timeout: Seconds a client may leave sent data unread before it is dropped.
+        max_unsent_bytes: Unsent bytes queued for one client before it is dropped, bytes.
+        log_interval: Seconds between two log lines about the same client and reason.
+    """
+
+    inbound: InboundLimits = dataclasses.field(default_factory=InboundLimits)
+    max_clients: int = 64
+    max_message_bytes: int = 2**20  # bytes
+    stall_timeout: float = 15.0  # s
+    max_unsent_bytes: int = 64 * 2**20  # bytes
+    log_interval: float = 60.0  # s
+
+
+class Guard:
+    """The installed guard of one viser server; build it with :func:`install_guard`.
+
+    Args:
+        server: A started viser server with no client yet.
+        origins: Which pages may connect.
+        limits: Bounds.
+        clock: Monotonic seconds (tests inject one to drive the rate limits).
+    """
+
+    def __init__(self, server: viser.ViserServer, origins: OriginPolicy, limits: GuardLimits, clock: Clock):
+        self.server = server
+        self.origins = origins
+        self.limits = limits
+        self._clock = clock
+        self._clients: dict[int, ClientState] = {}
+        self._widget_limits: dict[str, KeyedBuckets] = {}
+        self._notices = KeyedBuckets(RateLimit(per_second=0.2, burst=1.0), clock)
+        self._logged: dict[tuple, float] = {}
+        self._lock = threading.Lock()
+        self.dropped: dict[str, int] = {}
+        """Messages dropped so far, by kind (``malformed``, ``widget``, ``pose``, ``share``, ...)."""
+        self.refused: dict[str, int] = {}
+        """Connections refused or closed so far, by reason (``origin``, ``capacity``, ``stalled``)."""
+        self.inbound = InboundFilter(server, limits.inbound, clock, self._widget_limits, self._notify_rate_limited)
+        self._trim = _malloc_trim()
+        self._watchdog: Any = None
+
+    # -- public API ------------------------------------------------------------------------------------------
+
+    def rate_limit(self, handle: Any, *, per_second: float, burst: float = 1.0) -> None:
+        """Let each client use ``handle`` (a button, dropdown, ...) at most ``per_second`` times a second.
+
+        Updates beyond the limit are dropped before viser sees them; the client is shown a notice and the
+        value in force (e.g. 30 CSV exports or 20 robot switches in 2 s become ``burst`` + the sustained rate).
+
+        Raises:
+            GuardConfigError: ``per_second`` or ``burst`` is not a finite positive number.
+        """
+        self._widget_limits[viser_hooks.gui_uuid(handle)] = KeyedBuckets(
+            RateLimit(per_second=per_second, burst=burst), self._clock
+        )
+
+    @property
+    def client_count(self) -> int:
+        """Websockets the guard is serving now."""
+        return len(self._clients)
+
+    # -- connection lifecycle (viser's event loop) -----------------------------------------------------------
+
+    async def _on_connect(self, connection: Any) -> None:
+        client_id = connection.client_id
+        raw = viser_hooks.raw_connection(self.server, client_id)
+        if raw is None:  # closed during the handshake
+            return
+        headers = raw.request.headers if raw.request is not None else {}
+        origin, host = headers.get("Origin"), headers.get("Host")
+        if not self.origins.accepts(origin, host):
+            self._count(self.refused, "origin")
+            self._log(("origin", origin), f"refused a websocket from origin {origin!r} (not this demo's page)")
+            await self._refuse(raw, "origin not allowed")
+            return
+        if len(self._clients) >= self.limits.max_clients:
+            self._count(self.refused, "capacity")
+            self._log(("capacity",), f"refused a websocket: already serving {self.limits.max_clients} clients")
+            await self._refuse(raw, "too many clients")
+            return
+        state = ClientState(client_id, connection)
+        self._clients[client_id] = state
+        viser_hooks.set_max_message_size(raw, self.limits.max_message_bytes)
+        viser_hooks.wrap_recv(raw, lambda recv: self._guarded_recv(state, recv))
+        if self._watchdog is None:
+            self._watchdog = asyncio.get_running_loop().create_task(self._watch_stalls())
+
+    async def _on_disconnect(self, connection: Any) -> None:
+        state = self._clients.pop(connection.client_id, None)
+        if state is None:
+            return
+        if not self._clients and self._watchdog is not None:
+            self._watchdog.cancel()
+            self._watchdog = None
+        self.inbound.forget(state.client_id)
+        for buckets in list(self._widget_limits.values()):
+            buckets.forget(state.client_id)
+        self._notices.forget_where(lambda key: key[0] == state.client_id)
+        if not self._clients and self._trim is not None:
+            # The scene each client downloaded went through several multi-MB buffers; glibc keeps freed
+            # memory mapped, so without this the server's RSS stays at the high-water mark of the last burst.
+            self._trim(0)
+
+    async def _refuse(self, raw: Any, reason: str) -> None:
+        try:
+            await asyncio.wait_for(raw.close(REFUSED_ORIGIN_CODE, reason), timeout=2.0)
+        except (asyncio.TimeoutError, OSError):
+            raw.transport.abort()
+
+    def _guarded_recv(self, state: ClientState, recv: viser_hooks.Recv) -> viser_hooks.Recv:
+        async def guarded() -> Any:
+            while True:
+                raw = await recv()
+                try:
+                    return self.inbound.check(state, raw)
+                except DroppedMessageError as drop:
+                    self._count(self.dropped, drop.kind)
+                    self._log((drop.kind, state.client_id), f"client {state.client_id}: dropped {drop.reason}")
+
+        return guarded
+
+    async def _watch_stalls(self) -> None:
+        """DroppedMessageError clients that stop reading: a stalled tab must not hold server memory forever."""
+        unsent_since: dict[int, tuple[int, float]] = {}
+        while True:
+            await asyncio.sleep(1.0)
+            now = self._clock()
+            for client_id in list(self._clients):
+                raw = viser_hooks.raw_connection(self.server, client_id)
+                unsent = raw.transport.get_write_buffer_size() if raw is not None and raw.transport else 0
+                if unsent == 0:
+                    unsent_since.pop(client_id, None)
+                    continue
+                previous = unsent_since.get(client_id)
+                if previous is None or unsent < previous[0]:  # draining: the client reads
+                    unsent_since[client_id] = (unsent, now)
+                    continue
+                if unsent > self.limits.max_unsent_bytes or now - previous[1] > self.limits.stall_timeout:
+                    self._count(self.refused, "stalled")
+                    self._log(("stalled", client_id), f"client {client_id}: dropped, {unsent} bytes left unread")
+                    unsent_since.pop(client_id, None)
+                    raw.transport.abort()
+            for client_id in [c for c in unsent_since if c not in self._clients]:
+                del unsent_since[client_id]
+
+    # -- notices and logs ------------------------------------------------------------------------------------
+
+    def _notify_rate_limited(self, client_id: int, handle: Any) -> None:
+        if not self._notices.take((client_id, handle.label)):
+            return
+        client = self.server.get_clients().get(client_id)
+        if client is not None:
+            client.add_notification(
+                "Slow down",
+                f"{handle.label!r} was used too often; the extra requests were ignored.",
+                auto_close_seconds=4.0,
+                color="yellow",
+            )
+
+    def _count(self, counter: dict[str, int], key: str) -> None:
+        with self._lock:
+            counter[key] = counter.get(key, 0) + 1
+
+    def _log(self, key: tuple, line: str) -> None:
+        """Log ``line`` unless a line with the same key was logged within ``log_interval``."""
+        now = self._clock()
+        with self._lock:
+            last = self._logged.get(key)
+            if last is not None and now - last < self.limits.log_interval:
+                return
+            if len(self._logged) > 4096:  # many distinct offenders: forget the old ones
+                self._logged.clear()
+            self._logged[key] = now
+        logger.warning("%s", line)
+
+
+def install_guard(
+    server: viser.ViserServer,
+    *,
+    allowed_origins: Sequence[str] = (),
+    limits: GuardLimits | None = None,
+    clock: Clock = time.monotonic,
+) -> Guard:
+    """Guard ``server``'s websocket; call right after creating it, before any browser connects.
+
+    Widgets and gizmos created later are guarded too (the guard looks each one up when a message arrives).
+
+    Args:
+        server: The viser server.
+        allowed_origins: Pages beside the server's own that may connect, e.g. ``("http://10.0.0.5:8080",)``.
+        limits: Bounds (defaults: :class:`GuardLimits`).
+        clock: Monotonic seconds.
+
+    Returns:
+        The guard (for ``rate_limit`` and its counters).
+
+    Raises:
+        GuardConfigError: an allowed origin is not ``scheme://host[:port]``.
+        GuardHookError: viser is not the version the guard hooks into.
+    """
+    viser_hooks.check_hook_points(server)
+    policy = OriginPolicy(server.get_host(), server.get_port(), allowed_origins)
+    guard = Guard(server, policy, limits or GuardLimits(), clock)
+    viser_hooks.add_first_connect_callback(server, guard._on_connect)
+    viser_hooks.add_disconnect_callback(server, guard._on_disconnect)
+    return guard
+
+
+def _malloc_trim() -> Any:
+    """glibc's ``malloc_trim`` (returns freed heap memory to the system), or None elsewhere."""
+    name = ctypes.util.find_library("c")
+    try:
+        return ctypes.CDLL(name).malloc_trim if name else None
+    except (OSError, AttributeError):
+        return None

@@ -197,7 +197,7 @@ def test_removed_key_cannot_break_a_checkbox(served):
 def _widgets(server):
     gui = server.gui
     return {
-        "dropdown": gui.add_dropdown("Robot", ("ur5", "panda"), "ur5"),
+        "dropdown": gui.add_dropdown("Robot", ("ur5", "panda"), initial_value="ur5"),
         "slider": gui.add_slider("Λp", 0.0, 10.0, 0.1, 1.0),
         "int_slider": gui.add_slider("steps", 0, 10, 1, 5),
         "number": gui.add_number("gain", 1.0, min=0.0, max=5.0),
@@ -292,7 +292,7 @@ def test_widgets_created_after_a_client_joined_are_guarded(served):
     server, _, marker = served
     client = connect(server).handshake()
     barrier(client, marker)
-    late = server.gui.add_dropdown("late", ("a", "b"), "a")
+    late = server.gui.add_dropdown("late", ("a", "b"), initial_value="a")
     client.send(update(late, "/etc/passwd"))
     barrier(client, marker)
     assert late.value == "a"

@@ -16,6 +16,7 @@ from collections.abc import Mapping
 
 import viser
 
+from app.guard import Guard
 from app.session.runner import Runner
 from app.view.panel import Panel
 from app.view.scene import Scene
@@ -26,6 +27,10 @@ RENDER_HZ = 60.0
 SLOW_RENDER_HZ = 20.0
 """Render rate while the simulation falls behind real time: the view gives way to the simulation."""
 PANEL_HZ = 4.0
+ROBOT_SWITCHES_PER_S = 0.5
+"""Sustained robot switches per browser and second (after a burst of 3): each one loads a model."""
+EXPORTS_PER_S = 0.2
+"""Sustained CSV exports per browser and second (after a burst of 2): each one serialises the whole run."""
 
 
 class Demo:
@@ -36,6 +41,8 @@ class Demo:
         runner: The simulation (not started yet).
         robot_choices: Robot dropdown label -> (name or URDF path, ee_link or None), the robots known at
             start-up (default: the runner's).
+        guard: The server's websocket guard (:func:`app.guard.install_guard`), if any: it rate-limits, per
+            browser, the controls that start heavy work (robot switches, CSV exports).
     """
 
     def __init__(
@@ -43,8 +50,10 @@ class Demo:
         server: viser.ViserServer,
         runner: Runner,
         robot_choices: Mapping[str, tuple[str, str | None]] | None = None,
+        guard: Guard | None = None,
     ) -> None:
         self.server = server
+        self.guard = guard
         self.runner = runner
         if robot_choices is not None:
             runner.set_robot_choices(robot_choices)
@@ -52,6 +61,11 @@ class Demo:
         self.scene = Scene(server, runner.submit)
         self.scene.render(frame)
         self.gui = Panel(server, runner.submit, self.scene, frame)
+        if guard is not None:
+            # A robot switch loads a URDF and its meshes; an export writes the whole run: a client flooding
+            # either would slow everyone (issue 13, item 5). A person never clicks these faster.
+            guard.rate_limit(self.gui.gui_robot, per_second=ROBOT_SWITCHES_PER_S, burst=3)
+            guard.rate_limit(self.gui.gui_export, per_second=EXPORTS_PER_S, burst=2)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._last_seq = frame.seq

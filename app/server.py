@@ -159,8 +159,10 @@ def urls(host: str, port: int) -> list[str]:
     return [f"http://{shown}:{port}"]
 
 
-def start(args: argparse.Namespace) -> tuple[Any, Any]:
+def start(args: argparse.Namespace, *, guarded: bool = True) -> tuple[Any, Any]:
     """Load the robot, check host and port, build the server and the demo; returns ``(server, demo)`` (started).
+
+    ``guarded=False`` leaves the websocket unguarded (only ``benchmarks/load.py`` does, to measure the guard).
 
     Raises:
         DemoError: bad robot or URDF, a host or port that cannot be listened on, bad options.
@@ -187,12 +189,12 @@ def start(args: argparse.Namespace) -> tuple[Any, Any]:
         runner.submit(SetTargetSource(args.scenario))
         runner.process_pending()
     check_listen(args.host, args.port)
-    server = open_server(args.host, args.port, tuple(args.allowed_origins or ()))
+    server, guard = open_server(args.host, args.port, tuple(args.allowed_origins or ()), guarded=guarded)
     choices: dict[str, tuple[str, str | None]] = {name: (name, None) for name in robots.available()}
     if args.urdf is not None:
         choices = {f"{model.name} (your URDF)": source, **choices}
     server.gui.set_panel_label("fi-demo")
-    demo = Demo(server, runner, choices)
+    demo = Demo(server, runner, choices, guard=guard)
     demo.start()
     return server, demo
 
@@ -214,26 +216,36 @@ def model_source(args: argparse.Namespace) -> tuple[str, str | None]:
     return str(Path(args.urdf).expanduser().absolute()), args.ee
 
 
-def open_server(host: str, port: int, allowed_origins: tuple[str, ...]) -> Any:
-    """The ``viser.ViserServer`` on ``host:port`` (checked by :func:`check_listen` first).
+def open_server(host: str, port: int, allowed_origins: tuple[str, ...], *, guarded: bool = True) -> tuple[Any, Any]:
+    """The ``viser.ViserServer`` on ``host:port`` (checked by :func:`check_listen` first) and its guard.
+
+    The websocket guard (:mod:`app.guard`) is installed before any widget exists or any browser connects:
+    it accepts connections only from the server's own origin and ``allowed_origins``, and lets through only
+    well-formed, in-range values (docs/app.md, "Security model").
 
     Args:
         host: Address of this machine to listen on.
         port: 0..65535, 0 for any free port.
         allowed_origins: ``--allow-origin`` values, normalised ``scheme://host[:port]``: browser origins to
-            accept besides the server's own. Not enforced yet: the websocket origin check (issue 11, item
-            2, written separately) is installed here and consumes it.
+            accept besides the server's own.
+        guarded: False leaves the websocket unguarded (for the load benchmark's comparison only).
+
+    Returns:
+        ``(server, guard)``; ``guard`` is None when not guarded.
 
     Raises:
         DemoError: the port was taken between the check and the bind.
     """
     import viser
 
+    from app.guard import install_guard
+
     server = viser.ViserServer(host=host, port=port, verbose=False)
     if port != 0 and server.get_port() != port:  # lost a race for the port
         server.stop()
         raise DemoError(f"port {port} on {host} is already in use (choose another one with --port)")
-    return server
+    guard = install_guard(server, allowed_origins=allowed_origins) if guarded else None
+    return server, guard
 
 
 def main(argv: Sequence[str] | None = None) -> int:

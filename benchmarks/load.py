@@ -35,27 +35,8 @@ def start_demo(guard: bool) -> tuple[Any, Any, Any]:
     from app import server as app_server
 
     args = app_server.build_parser().parse_args(["--port", "0", "--scenario", "circle"])
-    if not guard:
-        server, demo = app_server.start(args)
-        return server, demo, None
-    import viser
-
-    from app.guard import install_guard
-
-    # Install the guard right after the ViserServer exists, before the demo builds its widgets.
-    created = viser.ViserServer.__init__
-    guards = []
-
-    def init_and_guard(self, *a, **k):
-        created(self, *a, **k)
-        guards.append(install_guard(self))
-
-    viser.ViserServer.__init__ = init_and_guard
-    try:
-        server, demo = app_server.start(args)
-    finally:
-        viser.ViserServer.__init__ = created
-    return server, demo, (guards[0] if guards else getattr(server, "guard", None))
+    server, demo = app_server.start(args, guarded=guard)
+    return server, demo, demo.guard
 
 
 def proc_status(field: str) -> int:

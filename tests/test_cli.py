@@ -17,6 +17,7 @@ import pytest
 
 from app import cli, cli_args, server
 from app.paper import reproduce
+from tests.ws_client import WsClient
 
 DEADLINE = 60.0  # s; each case takes well under a second, this only catches hangs
 
@@ -152,15 +153,19 @@ def test_allowed_origins_are_normalised_and_passed_to_the_server(monkeypatch):
     seen = []
     real = server.open_server
 
-    def recording_open_server(host, port, allowed_origins):
+    def recording_open_server(host, port, allowed_origins, **options):
         seen.append(allowed_origins)
-        return real(host, port, allowed_origins)
+        return real(host, port, allowed_origins, **options)
 
     monkeypatch.setattr(server, "open_server", recording_open_server)
     argv = [*HOST_OPTIONS, "--port", "0", "--allow-origin", "http://192.168.1.5:8080"]
     args = server.build_parser().parse_args([*argv, "--allow-origin", "HTTPS://Class.Example.org/"])
     assert args.allowed_origins == ["http://192.168.1.5:8080", "https://class.example.org"]
     srv, demo = server.start(args)
+    # The guard serves a page from an allowed origin (a foreign one is refused: tests/test_guard.py).
+    client = WsClient(srv.get_port(), "https://class.example.org").handshake()
+    client.wait_for(lambda message: message.get("type") == "GuiFolderMessage")
+    client.close()
     demo.stop()
     srv.stop()
     assert seen == [("http://192.168.1.5:8080", "https://class.example.org")]

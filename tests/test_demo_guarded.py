@@ -1,0 +1,71 @@
+"""The demo as ``fi-demo`` starts it is guarded: a foreign page cannot drive it, a browser cannot make it
+read a path, and one client cannot flood it with robot switches (issues 11 and 13, end to end)."""
+
+from __future__ import annotations
+
+import pytest
+
+from app import server as app_server
+from app.guard.viser_hooks import gui_uuid
+from tests.ws_client import WsClient, wait_until
+
+
+@pytest.fixture
+def demo():
+    args = app_server.build_parser().parse_args(["--port", "0", "--ghosts", "none"])
+    server, demo = app_server.start(args)
+    yield server, demo
+    demo.stop()
+    server.stop()
+
+
+def _update(handle, value) -> dict:
+    return {"type": "GuiUpdateMessage", "uuid": gui_uuid(handle), "updates": {"value": value}}
+
+
+def _client(server, origin: str | None = "own") -> WsClient:
+    port = server.get_port()
+    return WsClient(port, f"http://127.0.0.1:{port}" if origin == "own" else origin)
+
+
+def _lambda_p_applied(demo, value: float) -> bool:
+    return demo.runner.frame.params.lambda_p == value
+
+
+def test_the_started_demo_refuses_a_foreign_page_and_obeys_its_own(demo):
+    server, demo = demo
+    assert demo.guard is not None
+    evil = _client(server, "http://evil.example")
+    evil.send(_update(demo.gui.gui_lambda_p, 123.0))
+    assert evil.wait_closed() == 1008
+    own = _client(server).handshake()
+    own.send(_update(demo.gui.gui_lambda_p, 7.0))
+    wait_until(lambda: _lambda_p_applied(demo, 7.0), what="own page's lambda_p applied")
+    assert demo.guard.refused.get("origin") == 1
+    own.close()
+
+
+def test_a_path_in_the_robot_dropdown_is_never_read(demo, tmp_path):
+    server, demo = demo
+    secret = tmp_path / "secret.urdf"
+    secret.write_text("<robot name='x'/>")
+    client = _client(server).handshake()
+    client.send(_update(demo.gui.gui_robot, str(secret)))
+    client.send(_update(demo.gui.gui_lambda_p, 9.0))  # a barrier: handled after the dropdown update
+    wait_until(lambda: _lambda_p_applied(demo, 9.0), what="barrier applied")
+    assert demo.guard.dropped.get("widget", 0) == 1, demo.guard.dropped
+    assert demo.runner.frame.robot.name == "ur5"
+    assert str(secret) not in demo.gui.gui_robot.options
+    client.close()
+
+
+def test_a_flood_of_robot_switches_from_one_client_is_rate_limited(demo):
+    server, demo = demo
+    client = _client(server).handshake()
+    choices = [c for c in demo.gui.gui_robot.options if c != demo.gui.gui_robot.value]
+    for i in range(20):
+        client.send(_update(demo.gui.gui_robot, choices[i % len(choices)]))
+    client.send(_update(demo.gui.gui_lambda_p, 11.0))
+    wait_until(lambda: _lambda_p_applied(demo, 11.0), what="barrier applied")
+    assert sum(demo.guard.dropped.values()) >= 20 - 3, demo.guard.dropped  # the burst passes, the rest not
+    client.close()

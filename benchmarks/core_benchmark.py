@@ -1,21 +1,35 @@
 """Median per-step cost of the FI core against pinv and DLS, measured in one run on this machine.
 
-Run: ``python benchmarks/core_benchmark.py`` (about a minute). It prints three tables:
+Run: ``python benchmarks/core_benchmark.py`` (about two minutes; ``--quick`` for a smoke run). Tables:
 
-1. FI update + modified control (eqs. 18, 21) vs pinv control vs DLS control for K of 3x3, 6x6 and 6x7,
-   in two regimes: (a) a gain at which one Euler step per dt is stable (the FI takes that single step) and
-   (b) the paper's own gains with lengths in cm (Case I: 3-DoF Zebra Zero, Gamma = I; Case III: 6-DoF,
-   Gamma = 25 I; dt = 1 ms), where Theta is integrated exactly by scaling and squaring.
-2. One whole closed-loop step (FK + Jacobian + task + FI + integration) of the 6-DoF Zebra Zero.
-3. The same closed loop over a batch of 1,000 robots.
+1. The FI update + modified control (eqs. 18, 21) for K of 3x3, 6x6 and 6x7, through the raw functions
+   (``integrate_theta`` + ``modified_control``) and through the object API (``FilteredInverse.update`` +
+   ``modified_control``), against the pinv and DLS controls, in two regimes: (a) a gain at which one Euler
+   step per dt is stable (the FI takes that single step) and (b) the paper's own gains with lengths in cm
+   (Case I: 3-DoF Zebra Zero, Gamma = I; Case III: 6-DoF, Gamma = 25 I; Panda, 25 I; dt = 1 ms), where
+   Theta is integrated exactly by scaling and squaring. Then ``integrate_theta`` alone on the UR5's 6x6.
+2. One whole closed-loop step (``Simulation.step``: FK + Jacobian + task + law + integration) of the UR5
+   and the Panda (``robots.load``), pose and position tasks, FI (gamma = 1e4) / pinv / DLS, circular
+   reference, dt = 1 ms.
+3. A batch of 1,000 UR5s, scalar gains and per-robot gains (``SimulationParams`` fields as (1000,) arrays).
+4. Building a ``Simulation`` for an existing chain.
 
-Timings are medians over repeated blocks; ratios are taken between numbers of the same run, so a busy
-machine shifts all columns together. Performance claims of the project live here, never in unit tests.
+Measurements are interleaved (every candidate of a table runs one block in turn, over and over) and the
+median block is reported, so a busy machine shifts all columns together; ratios are taken within the run.
+CPU time (``time.process_time``) is measured, not wall time, since the machine is shared. BLAS runs with one
+thread (set below, before NumPy loads): the products here are tiny, and on a shared 2-core machine extra
+BLAS threads only spin. Performance claims of the project live here, never in unit tests.
 """
 
 from __future__ import annotations
 
-import argparse
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy is imported (see the module docstring)
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+import argparse  # after the thread settings on purpose (ruff does not flag E402 here)
 import statistics
 import time
 
@@ -27,18 +41,21 @@ import robots
 DT = 1e-3  # s
 
 
-def median_us(fn, repeats: int, block: int) -> float:
-    """Median over ``repeats`` blocks of the per-call time of ``fn`` (microseconds)."""
-    fn()  # warm-up
-    samples = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(block):
-            fn()
-        samples.append((time.perf_counter() - t0) / block * 1e6)
-    return statistics.median(samples)
+def interleaved_us(candidates: dict, rounds: int, block: int) -> dict[str, float]:
+    """Median per-call CPU time (us) of each callable, measured in interleaved blocks of ``block`` calls."""
+    samples: dict[str, list[float]] = {name: [] for name in candidates}
+    for fn in candidates.values():
+        fn()  # warm-up
+    for _ in range(rounds):
+        for name, fn in candidates.items():
+            t0 = time.process_time()
+            for _ in range(block):
+                fn()
+            samples[name].append((time.process_time() - t0) / block * 1e6)
+    return {name: statistics.median(values) for name, values in samples.items()}
 
 
+# ------------------------------------------------------------------ table 1: the laws
 def zebra_jacobian(units: str, dof: int) -> np.ndarray:
     """The Zebra Zero's Jacobian at the paper's q(0): (3, 3) for Case I, (6, 6) for Case III."""
     if dof == 3:
@@ -59,7 +76,7 @@ def panda_jacobian(units: str) -> np.ndarray:
     return chain.jacobian(model.q_default, len(chain.link_names) - 1)
 
 
-def law_table(repeats: int, block: int) -> list[tuple]:
+def law_table(rounds: int, block: int) -> list[tuple]:
     rows = []
     cases = [
         ("3x3", zebra_jacobian("cm", 3), 1.0, "b: Case I, cm, Gamma = I"),
@@ -67,74 +84,148 @@ def law_table(repeats: int, block: int) -> list[tuple]:
         ("6x7", panda_jacobian("cm"), 25.0, "b: Panda, cm, Gamma = 25 I"),
     ]
     for name, K, gamma_b, label_b in cases:
-        m = K.shape[0]
+        m, n = K.shape
         v = np.linspace(1.0, 2.0, m)
         bound = float(np.vdot(K, K))
-        # Regime (a): one Euler step is stable and accurate, gamma dt ||K||_F^2 = 0.04 (the core's "auto"
-        # integrator takes a single Euler step up to 0.05).
+        # Regime (a): gamma dt ||K||_F^2 = 0.04, where the "auto" integrator takes one Euler step (<= 0.05).
         gamma_a = 0.04 / (DT * bound)
         delta, w0 = 300.0, 1e3  # the paper's DLS (cm^2, cm^3)
-        t_pinv = median_us(lambda K=K, v=v: fc.pinv_control(K, v), repeats, block)
-        t_dls = median_us(lambda K=K, v=v, d=delta, w=w0: fc.dls_control(K, v, d, w), repeats, block)
         for gamma, label in ((gamma_a, f"a: gamma = {gamma_a:.2g} (one Euler step)"), (gamma_b, label_b)):
-            theta = np.linalg.pinv(K) * 0.5
-            state = {"theta": theta}
+            theta0 = np.linalg.pinv(K) * 0.5
+            raw = {"theta": theta0}
+            fi = fc.FilteredInverse(n, m, gamma, theta0=theta0)
 
-            def fi_step(K=K, v=v, gamma=gamma, state=state):
-                state["theta"] = fc.integrate_theta(state["theta"], K, gamma, DT)
-                return fc.modified_control(state["theta"], K, v)
+            def raw_step(K=K, v=v, gamma=gamma, raw=raw):
+                raw["theta"] = fc.integrate_theta(raw["theta"], K, gamma, DT)
+                return fc.modified_control(raw["theta"], K, v)
 
-            t_fi = median_us(fi_step, repeats, block)
-            stiffness = gamma * DT * bound
-            rows.append((name, label, stiffness, t_fi, t_pinv, t_dls, t_fi / t_pinv))
+            def object_step(K=K, v=v, fi=fi):
+                return fc.modified_control(fi.update(K, DT), K, v)
+
+            t = interleaved_us(
+                {
+                    "raw": raw_step,
+                    "object": object_step,
+                    "pinv": lambda K=K, v=v: fc.pinv_control(K, v),
+                    "dls": lambda K=K, v=v, d=delta, w=w0: fc.dls_control(K, v, d, w),
+                },
+                rounds,
+                block,
+            )
+            rows.append((name, label, gamma * DT * bound, t["raw"], t["object"], t["pinv"], t["dls"]))
     return rows
 
 
-def closed_loop(task: str, batch: int | None, gamma: float, repeats: int, block: int) -> float:
-    model = robots.load("zebra_zero")
-    q0 = model.presets["paper q0 (6-DoF)"]
-    if batch is not None:
-        rng = np.random.default_rng(0)
-        q0 = q0 + 0.1 * rng.standard_normal((batch, model.chain.n_dof))
-    params = fc.SimulationParams(task=task, gamma=gamma)
-    sim = fc.Simulation(model.chain, params, q0=q0)
-    p0 = model.fk(model.presets["paper q0 (6-DoF)"])[:3, 3]
-    sim.set_reference(
-        fc.Circle(
-            center=p0 - [0.05, 0.0, 0.0],
-            radius=0.05,
-            period=4.0,
-            normal=[1.0, 0.0, 0.0],
-            start_direction=[0.0, 1.0, 0.0],
-        )
+def integrate_table(rounds: int, block: int) -> dict[str, float]:
+    ur5 = robots.load("ur5")
+    K = ur5.chain.jacobian(ur5.q_default + 0.2, len(ur5.chain.link_names) - 1)  # (6, 6), m and rad
+    theta = np.linalg.pinv(K) * 0.5
+    return interleaved_us(
+        {
+            "integrate_theta, exact, 6x6 (UR5, gamma = 1e4)": lambda: fc.integrate_theta(theta, K, 1e4, DT),
+            "pinv_control, 6x6 (for scale)": lambda: fc.pinv_control(K, K[0]),
+        },
+        rounds,
+        block,
     )
-    return median_us(lambda: sim.step(DT), repeats, block)
+
+
+# ------------------------------------------------------------------ tables 2-3: the closed loop
+def make_simulation(model, task: str, method: str, q0: np.ndarray, **gains) -> fc.Simulation:
+    params = fc.SimulationParams(method=method, task=task, **({"gamma": 1e4} | gains))
+    sim = fc.Simulation(model.chain, params, q0=q0)
+    start = sim.current_pose()
+    circle = fc.Circle(center=start.position - [0.05, 0.0, 0.0], radius=0.05, period=4.0, quat=start.quat)
+    sim.set_reference(circle)
+    return sim
+
+
+def step_table(rounds: int, block: int) -> list[tuple]:
+    rows = []
+    for name in ("ur5", "panda"):
+        model = robots.load(name)
+        sims = {
+            (task, method): make_simulation(model, task, method, model.q_default)
+            for task in ("pose", "position")
+            for method in ("fi", "pinv", "dls")
+        }
+        t = interleaved_us({key: (lambda s=s: s.step(DT)) for key, s in sims.items()}, rounds, block)
+        rows += [(name, task, method, us) for (task, method), us in t.items()]
+    return rows
+
+
+def batch_table(rounds: int, block: int, size: int = 1000) -> list[tuple]:
+    model = robots.load("ur5")
+    rng = np.random.default_rng(0)
+    q0 = model.q_default + 0.1 * rng.standard_normal((size, model.chain.n_dof))
+    per_robot = {
+        "gamma": np.geomspace(1e3, 1e5, size),
+        "lambda_p": np.linspace(2.0, 10.0, size),
+        "lambda_o": np.linspace(2.0, 10.0, size),
+    }
+    sims = {}
+    for task in ("pose", "position"):
+        sims[(task, "scalar")] = make_simulation(model, task, "fi", q0)
+        sims[(task, "per-robot")] = make_simulation(model, task, "fi", q0, **per_robot)
+    t = interleaved_us({key: (lambda s=s: s.step(DT)) for key, s in sims.items()}, rounds, block)
+    return [(task, gains, us, size * 1e6 / us) for (task, gains), us in t.items()]
+
+
+def construction_table(rounds: int, block: int) -> dict[str, float]:
+    model = robots.load("ur5")
+    params = fc.SimulationParams(task="pose")
+    q0 = model.q_default
+    return interleaved_us(
+        {
+            "Simulation(chain, params)": lambda: fc.Simulation(model.chain, params),
+            "Simulation(chain, params, q0=q0)": lambda: fc.Simulation(model.chain, params, q0=q0),
+            "SimulationParams(task='pose')": lambda: fc.SimulationParams(task="pose"),
+        },
+        rounds,
+        block,
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--repeats", type=int, default=15, help="timed blocks per measurement (median taken)")
+    parser.add_argument("--rounds", type=int, default=15, help="interleaved blocks per candidate (median taken)")
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
     args = parser.parse_args(argv)
-    repeats, block = (3, 50) if args.quick else (args.repeats, 400)
+    rounds, block = (3, 50) if args.quick else (args.rounds, 300)
 
-    print("FI update + modified control vs pinv / DLS control, median us per step (dt = 1 ms)")
-    print(f"{'K':<5} {'regime':<36} {'g*dt*|K|F^2':>12} {'FI':>8} {'pinv':>8} {'DLS':>8} {'FI/pinv':>8}")
-    for name, label, stiffness, t_fi, t_pinv, t_dls, ratio in law_table(repeats, block):
-        print(f"{name:<5} {label:<36} {stiffness:>12.3g} {t_fi:>8.1f} {t_pinv:>8.1f} {t_dls:>8.1f} {ratio:>8.2f}")
+    print("FI update + modified control (raw functions / FilteredInverse object) vs pinv / DLS control,")
+    print("median us per step (dt = 1 ms)")
+    head = f"{'K':<5} {'regime':<36} {'g*dt*|K|F^2':>11} {'FI raw':>7} {'FI obj':>7} {'pinv':>7} {'DLS':>7}"
+    print(head + f" {'raw/pinv':>8} {'obj/pinv':>8} {'obj/raw':>7}")
+    for name, label, stiffness, raw, obj, pinv, dls in law_table(rounds, block):
+        print(
+            f"{name:<5} {label:<36} {stiffness:>11.3g} {raw:>7.1f} {obj:>7.1f} {pinv:>7.1f} {dls:>7.1f}"
+            f" {raw / pinv:>8.2f} {obj / pinv:>8.2f} {obj / raw:>7.2f}"
+        )
+    print()
+    for label, us in integrate_table(rounds, block).items():
+        print(f"{label:<50} {us:>7.1f} us")
 
     print()
-    print("Whole closed-loop step, 6-DoF Zebra Zero (FK + Jacobian + task + FI + integration), SI units,")
-    print("circular reference; gamma = 5 takes one Euler step per dt, 1e4 (the app's default) the exact step")
-    print(f"{'task':<9} {'gamma':>8} {'robots':>7} {'us/step':>9} {'robot-steps/s':>14}")
-    for task in ("position", "pose"):
-        for gamma in (5.0, 1e4):
-            t = closed_loop(task, None, gamma, repeats, block)
-            print(f"{task:<9} {gamma:>8.0e} {1:>7} {t:>9.1f} {1e6 / t:>14,.0f}")
-    for task in ("position", "pose"):
-        for gamma in (5.0, 1e4):
-            t = closed_loop(task, 1000, gamma, max(3, repeats // 3), max(5, block // 40))
-            print(f"{task:<9} {gamma:>8.0e} {1000:>7} {t:>9.1f} {1000 * 1e6 / t:>14,.0f}")
+    print("One closed-loop step (Simulation.step), FI gamma = 1e4 (exact integrator), circular reference")
+    print(f"{'robot':<7} {'task':<9} {'method':<7} {'us/step':>8} {'steps/s':>9} {'x FI':>6}")
+    rows = step_table(rounds, block)
+    fi_time = {(r, task): us for r, task, method, us in rows if method == "fi"}
+    for robot, task, method, us in rows:
+        print(f"{robot:<7} {task:<9} {method:<7} {us:>8.1f} {1e6 / us:>9,.0f} {us / fi_time[(robot, task)]:>6.2f}")
+
+    print()
+    print("Batch of 1,000 UR5s, FI, one Simulation.step for all (gamma = 1e4, or per robot 1e3..1e5)")
+    print(f"{'task':<9} {'gains':<10} {'us/step':>9} {'robot-steps/s':>14} {'x scalar':>9}")
+    batch = batch_table(max(3, rounds // 3), max(3, block // 60))
+    scalar = {task: us for task, gains, us, _ in batch if gains == "scalar"}
+    for task, gains, us, rate in batch:
+        print(f"{task:<9} {gains:<10} {us:>9.1f} {rate:>14,.0f} {us / scalar[task]:>9.2f}")
+
+    print()
+    print("Construction for an existing chain (UR5)")
+    for label, us in construction_table(rounds, block).items():
+        print(f"{label:<50} {us:>7.1f} us")
     return 0
 
 

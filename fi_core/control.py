@@ -6,6 +6,8 @@ They are pure and unvalidated (hot loop); the simulation validates its inputs on
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -92,9 +94,12 @@ def dls_control(
     """
     K = np.asarray(K, dtype=float)
     m, n = K.shape[-2], K.shape[-1]
+    if K.ndim == 2 and np.ndim(delta) == 0 and np.ndim(w0) == 0:
+        return _dls_single(K, v, float(delta), float(w0), w)
     Kt = K.swapaxes(-1, -2)
     KKt = K @ Kt
-    if w is None:
+    own_w = w is None
+    if own_w:
         w = np.sqrt(np.maximum(np.linalg.det(KKt), 0.0))
     lam2 = dls_damping(w, delta, w0)
     undamped = lam2 == 0.0
@@ -114,6 +119,23 @@ def dls_control(
     if np.any(undamped):
         u[undamped] = pinv_control(K[undamped], v[undamped])
     return u
+
+
+def _dls_single(K: np.ndarray, v: np.ndarray, delta: float, w0: float, w) -> np.ndarray:
+    # dls_control for one (m, n) matrix and scalar gains: Python floats for the schedule, few calls.
+    m, n = K.shape
+    KKt = K.dot(K.T)
+    own_w = w is None
+    w = math.sqrt(max(float(np.linalg.det(KKt)), 0.0)) if own_w else float(w)
+    lam2 = delta * (1.0 - w / w0) ** 2 if w0 > 0.0 and w < w0 else 0.0
+    if lam2 == 0.0:
+        if own_w and w0 > 0.0 and m <= n:
+            # w >= w0 > 0: K K^T is regular (by the user's own threshold), K^T (K K^T)^{-1} v is K^+ v.
+            return K.T.dot(np.linalg.solve(KKt, v))
+        return pinv_control(K, v)  # w of other rows (K_+ may be rank-deficient) or singular: least squares
+    if m <= n:
+        return K.T.dot(np.linalg.solve(KKt + lam2 * np.eye(m), v))
+    return np.linalg.solve(K.T.dot(K) + lam2 * np.eye(n), v.dot(K))
 
 
 def transpose_control(K: np.ndarray, v: np.ndarray, alpha: float) -> np.ndarray:

@@ -256,9 +256,16 @@ def integrate_scalar_single(
     """
     c = gamma * dt
     y = c * float(np.vdot(K, K))  # ||K||_F^2 >= sigma_max^2: a cheap, safe bound on the stiffness
-    if y <= EULER_THRESHOLD and integrator == "auto":
+    if y <= EULER_THRESHOLD and integrator == "auto":  # one Euler step: Theta - gamma dt (law's term)
+        Kt = K.T
+        if law == "composite":  # K^T S_r + S_l K^T, eq. (18)
+            S_r = K.dot(theta) - _constants(K.shape[0]).eye
+            S_l = theta.dot(K) - _constants(K.shape[1]).eye
+            return theta - c * (Kt.dot(S_r) + S_l.dot(Kt))
         return theta + dt * _theta_dot(theta, K, gamma, law)
-    if y > MAX_STIFFNESS:
+    if not y <= MAX_STIFFNESS:  # too stiff, or NaN / inf somewhere in K (y is then NaN or inf)
+        if not np.all(np.isfinite(K)):
+            raise InvalidParameterError("K", K, "finite values (no NaN or inf)")
         _check_stiffness(gamma, y)
     if integrator == "euler":
         return _euler(theta, K, gamma, dt, law, _euler_substeps(integrator, y))
@@ -405,6 +412,7 @@ class FilteredInverse:
         else:
             self._theta = check_array("theta0", theta0, (self.n, self.m))
         self._single = self._theta.ndim == 2 and not isinstance(self.gamma, np.ndarray)
+        self._shape_K = (self.m, self.n)
         return self.theta
 
     @property
@@ -423,18 +431,18 @@ class FilteredInverse:
         """
         if type(K) is not np.ndarray or K.dtype != np.float64:
             K = np.asarray(K, dtype=float)
-        if K.shape[-2:] != (self.m, self.n):
+        if K.shape[-2:] != self._shape_K:
             raise ShapeError("K", K.shape, f"(..., {self.m}, {self.n})")
         if type(dt) is not float or not dt > 0.0 or dt == math.inf:  # checked in full off the fast path
             dt = check_scalar("dt", dt, low=0.0, low_inclusive=False)
-        # One reduction finds a NaN or inf in K (a huge but finite K can overflow the sum: then look closer).
-        if not math.isfinite(float(K.sum())) and not np.all(np.isfinite(K)):
-            raise InvalidParameterError("K", K, "finite values (no NaN or inf)")
         if self._single and K.ndim == 2:
             new = integrate_scalar_single(self._theta, K, self.gamma, dt, self.law, self.integrator)
         else:
             new = integrate_theta(self._theta, K, self.gamma, dt, self.law, self.integrator)
+        # One reduction over the result: a NaN or inf in K, or one produced by the update, lands there.
         if not math.isfinite(float(new.sum())) and not np.all(np.isfinite(new)):
+            if not np.all(np.isfinite(K)):
+                raise InvalidParameterError("K", K, "finite values (no NaN or inf)")
             raise NumericalError("the FI update produced non-finite values; Theta was left unchanged")
         new.setflags(write=False)  # returned without a copy: nobody can change the stored estimate
         self._theta = new

@@ -273,14 +273,18 @@ class Chain:
             for k in range(1, n):
                 T = local[k] = T.dot(local[k])
             return np.array(local)
+        # A batch: the flops dominate, and the sequential product does the fewest. Joint-major layout
+        # (n, ..., 4, 4), so that every product reads and writes contiguous stacks.
         args = (np.sin(q), np.cos(q), q) if self._has_prismatic else (np.sin(q), np.cos(q))
-        local = (np.concatenate(args, axis=-1) @ self._basis + self._basis0).reshape(q.shape[:-1] + (n, 4, 4))
-        # A batch: the flops dominate, and the sequential product does the fewest.
+        x = np.concatenate(args, axis=-1).reshape(-1, args[0].shape[-1] * len(args))  # (B, 2n or 3n)
+        local = (x @ self._basis + self._basis0).reshape(-1, n, 4, 4)
+        local = np.ascontiguousarray(local.transpose(1, 0, 2, 3))  # (n, B, 4, 4)
         frames = np.empty_like(local)
-        frames[..., 0, :, :] = local[..., 0, :, :]
+        frames[0] = local[0]
         for k in range(1, n):
-            np.matmul(frames[..., k - 1, :, :], local[..., k, :, :], out=frames[..., k, :, :])
-        return frames
+            np.matmul(frames[k - 1], local[k], out=frames[k])
+        frames = frames.transpose(1, 0, 2, 3)  # (B, n, 4, 4), a view
+        return frames if q.ndim == 2 else frames.reshape(q.shape[:-1] + (n, 4, 4))
 
     def point_kinematics(
         self, state: ChainState, link: int, point: np.ndarray | None = None

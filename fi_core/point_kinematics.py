@@ -17,6 +17,7 @@ from fi_core.chain import Chain, ChainState
 from fi_core.exceptions import InvalidParameterError
 
 _MASK4 = np.array([1.0, 1.0, 1.0, 0.0])  # [p, 1] -> [p, 0]
+_ZERO1 = np.zeros(1)
 
 
 class PointKinematics:
@@ -49,18 +50,41 @@ class PointKinematics:
         for i in range(3):
             W_rev[4 * i + 3, 3 + i] = 1.0
             W_pris[4 * i + 3, i] = 1.0
+        self._W_T = np.ascontiguousarray(W_rev.T)  # (6, 12)
+        # Prismatic joints: a W per column, blending the two kinds, (n, 12, 6).
+        rev, pris = chain._revolute[:, None, None], chain._prismatic[:, None, None]
+        self._W_joint = rev * W_rev + pris * W_pris if self._prismatic else None
         # Columns of joints after the owner do not move the point.
-        keep = (np.arange(n) < owner).astype(float)
-        if self._prismatic:  # one W per joint type: fold them in the mask's place, as a per-column blend
-            self._W = W_rev
-            self._mask = None
-            self._W_T = None
-            self._W_joint = (chain._revolute[:, None, None] * W_rev + chain._prismatic[:, None, None] * W_pris) * keep[
-                :, None, None
-            ]  # (n, 12, 6)
-        else:
-            self._W, self._W_T, self._W_joint = W_rev, np.ascontiguousarray(W_rev.T), None
-            self._mask = None if owner == n else keep
+        self._mask = None if owner == n else (np.arange(n) < owner).astype(float)
+
+    def _jacobian_single(self, Tj: np.ndarray, T_pt: np.ndarray, p: np.ndarray) -> np.ndarray:
+        # Column k of J is [z_k x (p - o_k); z_k] (revolute): both are linear in the entries of the outer
+        # product z_k [o_k - p, 1]^T (3 x 4), so one product with the constant W gives all of J, laid out
+        # (6, n) and C-contiguous (the products that follow are then the cheapest).
+        p4 = T_pt[:, 3] * _MASK4 if self._point is None else np.concatenate((p, _ZERO1))  # [p, 0]
+        z = Tj[:, :3, 2]  # (n, 3) world joint axes
+        d1 = Tj[:, :, 3] - p4  # (n, 4): [o_k - p, 1]
+        outer = (z[:, :, None] * d1[:, None, :]).reshape(-1, 12)
+        if self._W_joint is not None:  # prismatic joints: a W per column, (n, 1, 12) @ (n, 12, 6)
+            return (outer[:, None, :] @ self._W_joint)[:, 0, :].T
+        return self._W_T.dot(outer.T)  # (6, n)
+
+    def _jacobian_batch(self, Tj: np.ndarray, p: np.ndarray) -> np.ndarray:
+        # A batch: flops matter, so the cross product z_k x (p - o_k) is written out on (..., n) arrays.
+        z = Tj[..., :3, 2]  # (..., n, 3)
+        d = p[..., None, :] - Tj[..., :3, 3]  # (..., n, 3)
+        zx, zy, zz = z[..., 0], z[..., 1], z[..., 2]
+        dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
+        J = np.empty(z.shape[:-2] + (6, z.shape[-2]))
+        J[..., 0, :] = zy * dz - zz * dy
+        J[..., 1, :] = zz * dx - zx * dz
+        J[..., 2, :] = zx * dy - zy * dx
+        J[..., 3:, :] = z.swapaxes(-1, -2)
+        if self._prismatic:  # prismatic columns: [z; 0]
+            pris = self.chain._prismatic.astype(bool)
+            J[..., :3, pris] = J[..., 3:, pris]
+            J[..., 3:, pris] = 0.0
+        return J
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, ChainState]:
         """Kinematics at q.
@@ -81,22 +105,10 @@ class PointKinematics:
             p = T_pt[..., :3, 3]
         else:
             p = (R.dot(self._point) if q.ndim == 1 else R @ self._point) + T_pt[..., :3, 3]
-        # Column k of J is [z_k x (p - o_k); z_k] (revolute): both are linear in the entries of the outer
-        # product z_k [o_k - p, 1]^T (3 x 4), so one product with the constant W gives all of J, laid out
-        # (6, n) and C-contiguous for the single robot (the products that follow are then the cheapest).
-        z = Tj[..., :3, 2]  # (..., n, 3) world joint axes
-        if self._point is None:
-            p4 = T_pt[..., :, 3] * _MASK4  # [p, 0]
+        if q.ndim == 1:
+            J = self._jacobian_single(Tj, T_pt, p)
         else:
-            p4 = np.concatenate((p, np.zeros(p.shape[:-1] + (1,))), axis=-1)
-        d1 = Tj[..., :, 3] - p4[..., None, :]  # (..., n, 4): [o_k - p, 1]
-        outer = (z[..., :, None] * d1[..., None, :]).reshape(d1.shape[:-1] + (12,))
-        if self._W_joint is not None:  # prismatic joints: per-column W, (..., n, 1, 12) @ (n, 12, 6)
-            J = (outer[..., None, :] @ self._W_joint)[..., 0, :].swapaxes(-1, -2)
-        elif q.ndim == 1:
-            J = self._W_T.dot(outer.T)  # (6, n)
-        else:
-            J = (outer @ self._W).swapaxes(-1, -2)  # (..., 6, n)
+            J = self._jacobian_batch(Tj, p)
         if self._mask is not None:
             J = J * self._mask
         return p, R, J, ChainState(self.chain, q, Tj)

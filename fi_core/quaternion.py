@@ -78,53 +78,16 @@ def from_matrix(R: np.ndarray) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     if R.ndim == 2:
         return _from_matrix_single(R)
-    m00, m11, m22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
-    # Four candidate formulas, each well-conditioned where its denominator is the largest.
-    cand = np.stack(
-        (
-            np.stack(
-                (
-                    1 + m00 + m11 + m22,
-                    R[..., 2, 1] - R[..., 1, 2],
-                    R[..., 0, 2] - R[..., 2, 0],
-                    R[..., 1, 0] - R[..., 0, 1],
-                ),
-                axis=-1,
-            ),
-            np.stack(
-                (
-                    R[..., 2, 1] - R[..., 1, 2],
-                    1 + m00 - m11 - m22,
-                    R[..., 0, 1] + R[..., 1, 0],
-                    R[..., 0, 2] + R[..., 2, 0],
-                ),
-                axis=-1,
-            ),
-            np.stack(
-                (
-                    R[..., 0, 2] - R[..., 2, 0],
-                    R[..., 0, 1] + R[..., 1, 0],
-                    1 - m00 + m11 - m22,
-                    R[..., 1, 2] + R[..., 2, 1],
-                ),
-                axis=-1,
-            ),
-            np.stack(
-                (
-                    R[..., 1, 0] - R[..., 0, 1],
-                    R[..., 0, 2] + R[..., 2, 0],
-                    R[..., 1, 2] + R[..., 2, 1],
-                    1 - m00 - m11 + m22,
-                ),
-                axis=-1,
-            ),
-        ),
-        axis=-2,
-    )  # (..., 4, 4): row i is 4 * q_i * q
-    diag = np.stack((1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22), -1)
-    best = np.argmax(diag, axis=-1)
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = ((R[..., i, 0], R[..., i, 1], R[..., i, 2]) for i in range(3))
+    # Shepperd: row i of the symmetric (..., 4, 4) matrix below is 4 q_i q; the row with the largest
+    # diagonal entry is the well-conditioned one.
+    t0, t1, t2, t3 = 1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22
+    a, b, c = m21 - m12, m02 - m20, m10 - m01
+    d, e, f = m01 + m10, m02 + m20, m12 + m21
+    cand = np.stack((t0, a, b, c, a, t1, d, e, b, d, t2, f, c, e, f, t3), axis=-1).reshape(R.shape[:-2] + (4, 4))
+    best = np.argmax(np.stack((t0, t1, t2, t3), axis=-1), axis=-1)
     q = np.take_along_axis(cand, best[..., None, None], axis=-2)[..., 0, :]
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    q = q / np.sqrt(np.sum(q * q, axis=-1, keepdims=True))
     return q * np.where(q[..., :1] < 0, -1.0, 1.0)
 
 

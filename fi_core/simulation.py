@@ -339,8 +339,8 @@ class Simulation:
             return control.pinv_control(K_aug, v_aug), None
         if method == "dls":
             # The damping schedule reads w of the task rows K, not of K_+ (7 x 6 for pose + obstacle on a
-            # 6-DoF arm, whose w is always 0).
-            w = control.manipulability(K)
+            # 6-DoF arm, whose w is always 0); without an obstacle K_+ is K and dls_control computes it.
+            w = None if K_aug is K else control.manipulability(K)
             return control.dls_control(K_aug, v_aug, prm.dls_delta, prm.dls_w0, w), None
         return control.transpose_control(K_aug, v_aug, prm.transpose_alpha), None
 

@@ -256,7 +256,7 @@ class Simulation:
         if type(dt) is not float or not (0.0 < dt <= 1.0):  # also catches NaN; full checks off the fast path
             dt = check_scalar("dt", dt, low=0.0, high=1.0, low_inclusive=False)
         prm = self._params
-        ref = (self._reference or self.reference).sample(self._t)
+        ref = (self.reference if self._reference is None else self._reference).sample(self._t)
         q = self._q
         active = self._active
         p, R_ee, J, state = self._kinematics(q)  # J (..., 6, n)

@@ -33,7 +33,8 @@ integrator takes that single Euler step instead (cheapest); over a batch each el
 Euler sub-steps sized by ``||Gamma||_2 <= ||Gamma||_inf`` (stable; refused beyond 10^4 sub-steps per
 update). A 1-D gain (B,) gives each element of a batch its own scalar Gamma. Unbatched inputs use
 ``ndarray.dot``, whose call overhead on 6 x 6 matrices is well below ``@``'s; the single-robot exponential
-runs Horner and the squarings on the (2k x 2k) augmented matrix (one call per product).
+runs Horner and the squarings on the (2k x 2k) augmented matrix (one call per product); a batch of blocks
+larger than 4 x 4 uses a degree-8 base (fewer squarings: the products, not the calls, dominate there).
 
 Every function accepts leading batch axes: K (..., m, n), Theta (..., n, m).
 """
@@ -136,6 +137,11 @@ _MIN_SQUARINGS = 8  # with the degree-4 base, >= 8 squarings keep every mode exa
 _THETA_MAX = 2.0  # largest ||h P|| at the scaled step (|Taylor_4(e^-x)| < 1 there, so squaring is stable)
 
 
+_MIN_SQUARINGS_BATCH = 5  # the batched path's degree-8 base
+_THETA_MAX_BATCH = 3.0
+_PHI1_COEFFICIENTS = tuple(1.0 / math.factorial(j + 1) for j in range(8))
+
+
 def _squarings(y: float) -> int:
     """Squarings for the stiffest mode ``y = c ||K||_F^2`` (see the module docstring)."""
     return max(_MIN_SQUARINGS, math.ceil(math.log2(y / _THETA_MAX)) if y > _THETA_MAX else 0)
@@ -162,8 +168,10 @@ def _exp_blocks(P: np.ndarray, c: float | np.ndarray, y: float) -> tuple[np.ndar
         for _ in range(s):
             M = M.dot(M)  # M(2h) = M(h)^2: F <- F^2, G <- G (I + F)
         return M[:k, :k], M[k:, :k]
-    # A batch: flops matter more than calls, so square only the non-trivial blocks, stacked [F; G]:
-    # [F; G] @ F = [F^2; G F], then G += G F (a third of the flops of the full (2k, 2k) square).
+    if k > 4:
+        return _exp_blocks_large(P, c, y, cst)
+    # A small batch of blocks: square only the non-trivial blocks, stacked [F; G]: [F; G] @ F = [F^2; G F],
+    # then G += G F (a third of the flops of the full (2k, 2k) square).
     h = np.ldexp(np.asarray(c, dtype=float), -s)[..., None, None]  # (..., 1, 1) or a scalar
     X = P * -h
     phi = X @ (X @ (X * (1.0 / 24.0) + cst.eye6) + cst.eye2) + cst.eye
@@ -173,6 +181,30 @@ def _exp_blocks(P: np.ndarray, c: float | np.ndarray, y: float) -> tuple[np.ndar
         nxt[..., k:, :] += FG[..., k:, :]
         FG = nxt
     return FG[..., :k, :], FG[..., k:, :]
+
+
+def _exp_blocks_large(P: np.ndarray, c: float | np.ndarray, y: float, cst: _Constants) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_exp_blocks` for a batch of larger blocks (k > 4), where products cost more than elementwise ops.
+
+    A degree-8 base (Paterson-Stockmeyer: 5 products) allows a larger scaled step, ``||h P|| <= 3``, so that
+    5 squarings suffice up to a stiffness of 96 (3 fewer than the degree-4 base; the same scalar error
+    analysis gives 7e-12); each squaring is two contiguous products.
+    """
+    s = max(_MIN_SQUARINGS_BATCH, math.ceil(math.log2(y / _THETA_MAX_BATCH)) if y > _THETA_MAX_BATCH else 0)
+    h = np.ldexp(np.asarray(c, dtype=float), -s)[..., None, None]  # (..., 1, 1) or a scalar
+    X = P * -h
+    X2 = X @ X
+    X3 = X2 @ X
+    X4 = X2 @ X2
+    a = _PHI1_COEFFICIENTS  # phi1(x) = sum_j x^j / (j + 1)!, j = 0..7
+    low = X * a[1] + X2 * a[2] + X3 * a[3] + cst.eye
+    high = X * a[5] + X2 * a[6] + X3 * a[7] + cst.eye * a[4]
+    phi = low + X4 @ high
+    F, G = X @ phi + cst.eye, phi * h
+    for _ in range(s):
+        G = G @ F + G  # G(2h) = G(h) (I + F(h))
+        F = F @ F
+    return F, G
 
 
 def _gain_array(gamma: np.ndarray, batch: tuple[int, ...]) -> np.ndarray:
@@ -309,6 +341,8 @@ def _exact_batch(theta: np.ndarray, K: np.ndarray, c: float | np.ndarray, y: flo
     # The closed forms of the module docstring, with @ over the batch axes.
     m, n = K.shape[-2], K.shape[-1]
     Kt = K.swapaxes(-1, -2)
+    if min(m, n) > 4:
+        Kt = np.ascontiguousarray(Kt)  # read by several products of larger blocks: contiguous once
     if m <= n:  # functions of K K^T, (..., m, m)
         F, G = _exp_blocks(K @ Kt, c, y)
         if law == "right":

@@ -26,6 +26,11 @@ the augmented least squares trades them, with α setting the priority (f in the 
 of ``v_l = −f_l`` folded into α as the paper does for λ_f). :func:`clamp_velocity` is the hard guarantee,
 for every method, and can be applied after the objective.
 
+In the closed loop: ``SimulationParams(joint_limits=JointLimits.from_chain(chain))`` appends the row after
+the task rows and the obstacle row for every method (Θ gets one more column), and
+``joint_limit_clamp=True`` applies :func:`clamp_velocity` (mode "clip", with dt) after the joint speed limit;
+``Snapshot.f_limits`` and ``Snapshot.limit_margin`` report f_l and the smallest distance to a limit.
+
 Continuous joints have infinite limits and contribute nothing; locked joints (not in ``active``) neither:
 they cannot move, so a term of theirs would only add an unreachable command to v₊.
 Everything accepts leading batch axes of q (..., n).

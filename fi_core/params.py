@@ -16,6 +16,7 @@ import numpy as np
 
 from fi_core.exceptions import InvalidParameterError, ShapeError
 from fi_core.filtered_inverse import GAMMA_MAX, INTEGRATORS, LAWS
+from fi_core.joint_limits import JointLimits
 from fi_core.obstacle import Obstacle
 from fi_core.task import TASKS
 from fi_core.validation import check_array, check_choice, check_gain, check_scalar
@@ -66,6 +67,12 @@ class SimulationParams:
     """Per actuated joint, True to control it, False to lock it; None = all active."""
     joint_speed_limit: float | None = None
     """If set, u is scaled down uniformly so that max |u_i| <= this (rad/s or m/s)."""
+    joint_limits: JointLimits | None = None
+    """Joint-limit objective f_l (``fi_core.joint_limits``) added as one more row after the task rows and
+    the obstacle row (eqs. 23-25), for every method; None = no limit row. Its n must be the chain's."""
+    joint_limit_clamp: bool = False
+    """If True, after the speed limit, every component of u that would carry a joint past its limit within
+    the step is clipped (``clamp_velocity``, mode "clip"): the hard guarantee. Needs ``joint_limits``."""
 
     def __post_init__(self) -> None:
         check_choice("method", self.method, METHODS)
@@ -120,6 +127,14 @@ class SimulationParams:
             if not all(isinstance(b, (bool, np.bool_)) or b in (0, 1) for b in mask):
                 raise InvalidParameterError("joint_mask", self.joint_mask, "a sequence of booleans (True = active)")
             object.__setattr__(self, "joint_mask", tuple(bool(b) for b in mask))
+        if self.joint_limits is not None and not isinstance(self.joint_limits, JointLimits):
+            raise InvalidParameterError("joint_limits", self.joint_limits, "an fi_core.JointLimits or None")
+        if not isinstance(self.joint_limit_clamp, (bool, np.bool_)):
+            raise InvalidParameterError("joint_limit_clamp", self.joint_limit_clamp, "True or False")
+        if self.joint_limit_clamp and self.joint_limits is None:
+            raise InvalidParameterError(
+                "joint_limit_clamp", True, "False, or True together with joint_limits (the limits to clamp at)"
+            )
         if self.joint_speed_limit is not None:
             object.__setattr__(
                 self,
@@ -151,6 +166,11 @@ class SimulationParams:
     def task_dim(self) -> int:
         """Rows m of the task Jacobian K (without the obstacle row)."""
         return 6 if self.task == "pose" else len(self.position_axes)
+
+    @property
+    def augmented_dim(self) -> int:
+        """Rows m_e of K_+: the task rows, then one for the obstacle and one for the joint limits if set."""
+        return self.task_dim + (self.obstacle is not None) + (self.joint_limits is not None)
 
     def replace(self, **changes) -> SimulationParams:
         """A validated copy with some fields changed."""

@@ -5,11 +5,14 @@ One :meth:`Simulation.step` does, at time t with state (q, Theta):
 1. forward kinematics and the geometric Jacobian at the end-effector point (:class:`PointKinematics`);
 2. the task: K (position rows, optionally a subset of axes, or the full pose) and
    ``v = r_dot + Lambda e`` (eqs. 11, 35), assembled by :func:`fi_core.task.compute_task`;
-3. with an obstacle, the augmentation ``K_+ = [K; K_f]``, ``v_+ = [v; -f]`` (eqs. 23-25);
+3. with an obstacle, the augmentation ``K_+ = [K; K_f]``, ``v_+ = [v; -f]`` (eqs. 23-25); with joint
+   limits (``params.joint_limits``), one more row ``K_l``, ``-f_l`` after it (``fi_core.joint_limits``);
 4. the method: FI (Theta advanced over dt with K frozen, then ``u = Theta Theta^T K^T v``, eq. 21, using the
    updated Theta), pinv, DLS (its damping schedule reads the manipulability of the task rows K, never of
    K_+) or the transpose; this u, before the joint speed limit, is ``Snapshot.u_command``;
-5. ``q <- q + dt u`` on the unlocked joints.
+5. the joint speed limit (uniform scaling), then, with ``params.joint_limit_clamp``, the clamp that keeps
+   ``q + dt u`` within the joint limits (it only shrinks components, so the speed limit still holds);
+6. ``q <- q + dt u`` on the unlocked joints.
 
 The returned :class:`Snapshot` describes the instant t (q(t), u(t), errors at t); the state then holds t + dt.
 If anything non-finite would be produced the step raises :class:`NumericalError` and the state is unchanged.
@@ -27,6 +30,7 @@ import math
 import numpy as np
 
 from fi_core import control, quaternion
+from fi_core import joint_limits as limits_mod
 from fi_core import obstacle as obstacle_mod
 from fi_core import task as task_mod
 from fi_core.chain import Chain
@@ -70,7 +74,8 @@ class Simulation:
 
     Raises:
         InvalidParameterError: bad params for this chain (joint_mask length, gamma matrix size, per-robot
-            gains whose length is not the batch size B); ShapeError: q0 or ee_point of the wrong shape.
+            gains whose length is not the batch size B, joint_limits not of the chain's n joints);
+            ShapeError: q0 or ee_point of the wrong shape.
     """
 
     def __init__(
@@ -215,6 +220,12 @@ class Simulation:
                 else f"a scalar: per-robot gains need a batch q of shape (B, {self.chain.n_dof}), here q is {q_shape}"
             )
             raise InvalidParameterError(name, getattr(params, name), expected)
+        if params.joint_limits is not None and params.joint_limits.n != self.chain.n_dof:
+            raise InvalidParameterError(
+                "joint_limits",
+                f"limits of {params.joint_limits.n} joints",
+                f"limits of {self.chain.n_dof} joints, one per joint of " + ", ".join(self.chain.actuated_joint_names),
+            )
 
     def _active_of(self, params: SimulationParams) -> np.ndarray:
         if params.joint_mask is None:
@@ -222,7 +233,7 @@ class Simulation:
         return np.flatnonzero(np.array(params.joint_mask, dtype=bool))
 
     def _theta_shape(self, params: SimulationParams) -> tuple[int, ...]:
-        m = params.task_dim + (1 if params.obstacle is not None else 0)
+        m = params.augmented_dim  # task rows + obstacle row + joint-limit row
         return self._q.shape[:-1] + (len(self._active_of(params)), m)
 
     def _reset_theta(self) -> None:
@@ -277,11 +288,18 @@ class Simulation:
             f, K_f = obstacle_mod.objective(prm.obstacle, pc, Jc[..., :3, :].take(active, axis=-1))
             K_aug = np.concatenate((K, K_f[..., None, :]), axis=-2)  # eq. (23)
             v_aug = np.concatenate((v, -f[..., None]), axis=-1)  # eq. (25)
+        f_limits = self._zero_f
+        if prm.joint_limits is not None:  # the limit row, after the obstacle's (fi_core.joint_limits)
+            f_limits, K_l = limits_mod.objective_unchecked(prm.joint_limits, q, active)
+            K_aug = np.concatenate((K_aug, K_l[..., None, :]), axis=-2)  # eq. (23)
+            v_aug = np.concatenate((v_aug, -f_limits[..., None]), axis=-1)  # eq. (25)
         u, theta_new = self._control(K, K_aug, v_aug, dt)
         u_command = u
         if prm.joint_speed_limit is not None and len(active):
             peak = np.max(np.abs(u), axis=-1, keepdims=True)
             u = u * np.minimum(1.0, prm.joint_speed_limit / np.maximum(peak, 1e-300))
+        if prm.joint_limit_clamp:  # after the speed limit: it only shrinks components, so that still holds
+            u = limits_mod.clamp_velocity_unchecked(prm.joint_limits, q, u, dt, active)
         if self._all_active:
             q_dot = u
         else:
@@ -307,6 +325,8 @@ class Simulation:
             quat_ref=ref.quat,
             position_error=e_p,
             f=f,
+            f_limits=f_limits,
+            joint_limits=prm.joint_limits,
             method=prm.method,
             K=K,
             theta=theta_new,

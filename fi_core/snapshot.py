@@ -8,6 +8,8 @@ from functools import cached_property
 import numpy as np
 
 from fi_core import control, quaternion
+from fi_core import joint_limits as limits_mod
+from fi_core.joint_limits import JointLimits
 
 
 @dataclass(frozen=True, eq=False)  # array fields: compare by identity
@@ -39,6 +41,10 @@ class Snapshot:
     """(..., 3) e_p = p_d - p over all three axes."""
     f: np.ndarray
     """(...) obstacle objective (0 without obstacle)."""
+    f_limits: np.ndarray
+    """(...) joint-limit objective f_l (``fi_core.joint_limits``; 0 without ``params.joint_limits``)."""
+    joint_limits: JointLimits | None = field(repr=False)
+    """The joint limits in force (``params.joint_limits``), or None."""
     method: str
     """The method that produced q_dot."""
     K: np.ndarray = field(repr=False)
@@ -100,6 +106,14 @@ class Snapshot:
         if self.K.shape[-1] < self.K.shape[-2]:
             return np.zeros(self.K.shape[:-2])
         return control.singular_values(self.K)[..., -1]
+
+    @cached_property
+    def limit_margin(self) -> np.ndarray:
+        """(...) smallest signed distance of a joint to its nearest limit, rad (m for prismatic joints),
+        negative past a limit; ``inf`` without ``joint_limits`` or when no joint has a finite limit."""
+        if self.joint_limits is None:
+            return np.full(self.q.shape[:-1], np.inf)
+        return np.min(limits_mod.limit_distance(self.joint_limits, self.q), axis=-1)
 
     @cached_property
     def residual(self) -> np.ndarray | None:

@@ -103,7 +103,8 @@ def damped_least_squares(K, v, lam2):
 
 
 def oracle_step(chain, params, ref, q, theta, t, dt):
-    """(q_new, theta_new, u) of one closed-loop step from the equations of sections 3-5."""
+    """(q_new, theta_new, u_command, u) of one closed-loop step from the equations of sections 3-5 (u_command:
+    the law's u; u: after the speed limit and the joint-limit clamp)."""
     ee = len(chain.link_names) - 1
     T_ee = chain.link_transform(q, ee)
     R = T_ee[:3, :3]
@@ -127,6 +128,8 @@ def oracle_step(chain, params, ref, q, theta, t, dt):
         K_f = -2.0 * f * (M @ d) @ J[:3]  # df/dq through the point's Jacobian
         K = np.vstack((K, K_f))  # eq. (23)
         v = np.append(v, -f)  # eq. (25)
+    if params.joint_limits is not None:
+        K, v = K_plus_limits(params.joint_limits, q, K, v)
     theta_new = theta
     if params.method == "fi":
         gamma = params.gamma
@@ -142,7 +145,32 @@ def oracle_step(chain, params, ref, q, theta, t, dt):
         u = damped_least_squares(K, v, lam2)
     else:
         u = params.transpose_alpha * K.T @ v
-    return q + dt * u, theta_new, u
+    u_command = u
+    if params.joint_speed_limit is not None:  # uniform scaling down to max |u_i| = the limit
+        u = u * min(1.0, params.joint_speed_limit / np.max(np.abs(u)))
+    if params.joint_limit_clamp:  # q + dt u may not cross a limit; a joint past one may only come back
+        lim = params.joint_limits
+        u = np.array(
+            [
+                min(max(u_i, min(0.0, (lo - q_i) / dt)), max(0.0, (hi - q_i) / dt))
+                for u_i, q_i, lo, hi in zip(u, q, lim.lower, lim.upper, strict=True)
+            ]
+        )
+    return q + dt * u, theta_new, u_command, u
+
+
+def K_plus_limits(limits, q, K, v):
+    """The joint-limit row appended to (K, v) (eqs. 23, 25), joint by joint: in the band of width d inside a
+    limit, s = (depth into the band) / d, f_l = alpha sum s^2 and df_l/dq_i = +-2 alpha s / d."""
+    f, row = 0.0, np.zeros(len(q))
+    for i, (q_i, lo, hi, d) in enumerate(zip(q, limits.lower, limits.upper, limits.margin, strict=True)):
+        if q_i > hi - d:
+            s_i = (q_i - (hi - d)) / d
+            f, row[i] = f + limits.gain * s_i**2, 2.0 * limits.gain * s_i / d
+        elif q_i < lo + d:
+            s_i = ((lo + d) - q_i) / d
+            f, row[i] = f + limits.gain * s_i**2, -2.0 * limits.gain * s_i / d
+    return np.vstack((K, row)), np.append(v, -f)
 
 
 REFERENCE = fc.Circle(
@@ -180,7 +208,7 @@ def test_one_step_matches_the_equations(case, task, obstacle):
     for _ in range(2):
         q, theta, t = sim.q, sim.theta, sim.t
         snap = sim.step(DT)
-        q_new, theta_new, u = oracle_step(chain, params, REFERENCE, q, theta, t, DT)
+        q_new, theta_new, u, _ = oracle_step(chain, params, REFERENCE, q, theta, t, DT)
         scale = max(1.0, float(np.max(np.abs(u))))
         np.testing.assert_allclose(snap.u_command, u, rtol=1e-8, atol=1e-10 * scale)
         np.testing.assert_allclose(snap.q_dot, u, rtol=1e-8, atol=1e-10 * scale)
@@ -244,5 +272,101 @@ def test_batched_pose_task_with_obstacle_equals_single_robots(method):
         np.testing.assert_allclose(snap.u_command[i], one.u_command, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(snap.f[i], one.f, rtol=1e-12, atol=1e-15)
         np.testing.assert_allclose(snap.manipulability[i], one.manipulability, rtol=1e-9, atol=1e-12)
+        if method == "fi":
+            np.testing.assert_allclose(batch.theta[i], single.theta, rtol=0, atol=1e-7)
+
+
+# ------------------------------------------------------------------ the joint-limit row (fi_core.joint_limits)
+# At Q0 = (0.3, -0.6, 1.1, 0.4, -0.7, 0.5): j1 is 0.05 into its upper band, j2 0.05 into its lower band,
+# j3 past its upper limit by 0.05, j4 unlimited, j5 far inside, j6 one-sided far away.
+LIMITS = fc.JointLimits(
+    lower=[-1.0, -0.65, -2.0, -np.inf, -2.0, -np.inf],
+    upper=[0.35, 1.0, 1.05, np.inf, 2.0, 3.0],
+    margin=0.1,
+    gain=2.0,
+)
+
+
+def test_the_limit_row_by_hand():
+    # alpha = 2, d = 0.1: s = 0.5 (j1, upper), 0.5 (j2, lower), 1.5 (j3, 0.1 + 0.05 past the band's edge).
+    # f_l = 2 (0.25 + 0.25 + 2.25) = 5.5; K_l = (2 alpha / d) (s_up - s_lo) = 40 (0.5, -0.5, 1.5, 0, 0, 0).
+    chain = arm()
+    params = fc.SimulationParams(method="pinv", joint_limits=LIMITS)
+    snap = fc.Simulation(chain, params, REFERENCE, q0=Q0, ee_point=EE_POINT).step(DT)
+    assert snap.f_limits == pytest.approx(5.5, rel=1e-12)
+    np.testing.assert_allclose(snap.K_aug[-1], [20.0, -20.0, 60.0, 0.0, 0.0, 0.0], rtol=1e-12)
+    assert snap.K_aug.shape == (4, 6)
+    assert snap.limit_margin == pytest.approx(-0.05, rel=1e-12)  # j3, past its limit
+    plain = fc.Simulation(chain, params.replace(joint_limits=None), REFERENCE, q0=Q0, ee_point=EE_POINT).step(DT)
+    assert plain.f_limits == 0.0 and plain.limit_margin == np.inf and plain.K_aug.shape == (3, 6)
+
+
+@pytest.mark.parametrize("obstacle", [None, OBSTACLE], ids=["free", "obstacle"])
+@pytest.mark.parametrize("task", ["position", "pose"])
+@pytest.mark.parametrize("case", CASES, ids=lambda c: "-".join(str(v) for v in c.values()))
+def test_one_step_with_the_limit_row_matches_the_equations(case, task, obstacle):
+    chain = arm()
+    params = fc.SimulationParams(task=task, obstacle=obstacle, joint_limits=LIMITS, lambda_p=3.0, **case)
+    sim = fc.Simulation(chain, params, REFERENCE, q0=Q0, ee_point=EE_POINT)
+    assert sim.theta.shape == (6, params.task_dim + (obstacle is not None) + 1)
+    for _ in range(2):
+        q, theta, t = sim.q, sim.theta, sim.t
+        snap = sim.step(DT)
+        q_new, theta_new, u, _ = oracle_step(chain, params, REFERENCE, q, theta, t, DT)
+        scale = max(1.0, float(np.max(np.abs(u))))
+        np.testing.assert_allclose(snap.u_command, u, rtol=1e-8, atol=1e-10 * scale)
+        np.testing.assert_allclose(sim.q, q_new, rtol=0, atol=1e-12 * scale)
+        if params.method == "fi":
+            np.testing.assert_allclose(sim.theta, theta_new, rtol=1e-8, atol=1e-9 * np.max(np.abs(theta_new)))
+
+
+@pytest.mark.parametrize("method", fc.METHODS)
+def test_the_clamp_matches_the_equations_and_never_passes_a_limit(method):
+    chain = arm()
+    far = fc.StaticPose([0.9, 0.6, 0.9])  # asks every joint to move fast
+    params = fc.SimulationParams(
+        method=method, joint_limits=LIMITS, joint_limit_clamp=True, gamma=1e4, joint_speed_limit=5.0
+    )
+    sim = fc.Simulation(chain, params, far, q0=Q0, ee_point=EE_POINT)
+    free = fc.Simulation(
+        chain, params.replace(joint_limits=None, joint_limit_clamp=False), far, q0=Q0, ee_point=EE_POINT
+    )
+    crossed = np.zeros(6, dtype=bool)
+    for k in range(300):
+        q, theta, t = sim.q, sim.theta, sim.t
+        snap = sim.step(DT)
+        if k < 2:
+            q_new, _, u_command, u = oracle_step(chain, params, far, q, theta, t, DT)
+            np.testing.assert_allclose(snap.u_command, u_command, rtol=1e-8, atol=1e-9)
+            np.testing.assert_allclose(snap.q_dot, u, rtol=1e-8, atol=1e-10 * max(1.0, float(np.max(np.abs(u)))))
+            np.testing.assert_allclose(sim.q, q_new, rtol=0, atol=1e-10)
+        # Within the limits, or (a joint already past one) no further out than before the step.
+        allowed_hi = np.maximum(LIMITS.upper, q) + 1e-12
+        allowed_lo = np.minimum(LIMITS.lower, q) - 1e-12
+        assert np.all((sim.q <= allowed_hi) & (sim.q >= allowed_lo)), (k, sim.q)
+        free.step(DT)
+        crossed |= (free.q > LIMITS.upper) | (free.q < LIMITS.lower)
+    assert crossed[[0, 1, 4, 5]].any()  # without the mode a joint that started inside does cross
+
+
+@pytest.mark.parametrize("method", fc.METHODS)
+def test_batched_limits_and_clamp_equal_single_robots(method):
+    chain = arm()
+    rng = np.random.default_rng(5)
+    Q = Q0 + 0.05 * rng.standard_normal((5, 6))  # some inside a band, some past a limit, per element
+    params = fc.SimulationParams(
+        method=method, task="pose", obstacle=OBSTACLE, joint_limits=LIMITS, joint_limit_clamp=True, gamma=1e4
+    )
+    batch = fc.Simulation(chain, params, REFERENCE, q0=Q, ee_point=EE_POINT)
+    singles = [fc.Simulation(chain, params, REFERENCE, q0=q, ee_point=EE_POINT) for q in Q]
+    for _ in range(30):
+        snap = batch.step(DT)
+        snaps = [s.step(DT) for s in singles]
+    assert len({float(s.f_limits) for s in snaps}) == len(snaps)  # the elements differ
+    for i, (single, one) in enumerate(zip(singles, snaps, strict=True)):
+        np.testing.assert_allclose(batch.q[i], single.q, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(snap.q_dot[i], one.q_dot, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(snap.f_limits[i], one.f_limits, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(snap.limit_margin[i], one.limit_margin, rtol=0, atol=1e-9)
         if method == "fi":
             np.testing.assert_allclose(batch.theta[i], single.theta, rtol=0, atol=1e-7)

@@ -119,6 +119,18 @@ class SetSpeedLimit:
     limit: float
 
 
+@dataclass(frozen=True)
+class SetJointLimits:
+    """Change the joint-limit mode of every arm (``app.session.joint_limits``); ``None`` fields stay."""
+
+    enabled: bool | None = None
+    """Respect the joint limits (the objective row of K_+)."""
+    clamp: bool | None = None
+    """Also clamp joint velocities at the limits (only while ``enabled``)."""
+    gain: float | None = None
+    """Objective gain alpha_l (``app.session.joint_limits.GAIN_RANGE``)."""
+
+
 # --------------------------------------------------------------------------- robot and run
 
 
@@ -185,6 +197,7 @@ Command = (
     | ResetTheta
     | SetGhost
     | SetSpeedLimit
+    | SetJointLimits
     | ApplyPreset
     | SwitchRobot
     | LoadCase

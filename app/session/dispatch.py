@@ -27,7 +27,7 @@ TIME_SCALE_RANGE = (0.05, 2.0)
 SPEED_LIMIT_RANGE = (0.1, 100.0)
 TRAJECTORY_SPEED_RANGE = (0.05, 10.0)
 STEP_COUNT_RANGE = (1, 10_000)
-OWN_COMMANDS = ("obstacle", "joint_mask", "joint_speed_limit", "position_axes")
+OWN_COMMANDS = ("obstacle", "joint_mask", "joint_speed_limit", "position_axes", "joint_limits", "joint_limit_clamp")
 """SimulationParams fields that UpdateParams may not change (they have their own commands, or none)."""
 
 
@@ -185,6 +185,11 @@ def set_speed_limit(s: Session, c: cmd.SetSpeedLimit) -> None:
     s.push_params(s.params.replace(joint_speed_limit=limit), s.obstacle)
 
 
+def set_joint_limits(s: Session, c: cmd.SetJointLimits) -> None:
+    changes = {k: getattr(c, k) for k in ("enabled", "clamp", "gain") if getattr(c, k) is not None}
+    s.set_joint_limits(s.joint_limits.replace(**changes))  # JointLimitSettings validates bools and the gain
+
+
 # ---------------------------------------------------------------------------------------------- robot
 def apply_preset(s: Session, c: cmd.ApplyPreset) -> None:
     presets = s.presets()
@@ -288,6 +293,7 @@ HANDLERS: dict[type, Callable[[Session, Any], None]] = {
     cmd.ResetTheta: reset_theta,
     cmd.SetGhost: set_ghost,
     cmd.SetSpeedLimit: set_speed_limit,
+    cmd.SetJointLimits: set_joint_limits,
     cmd.ApplyPreset: apply_preset,
     cmd.SwitchRobot: switch_robot,
     cmd.LoadCase: load_case,

@@ -18,6 +18,7 @@ from app.session import diagnostics, targets
 from app.session.arms import method_label
 from app.session.diagnostics import Diagnostics
 from app.session.history import HistoryView
+from app.session.joint_limits import JointLimitFrame
 from app.session.session import Session
 from app.session.units import w_unit
 
@@ -115,6 +116,8 @@ class Frame:
     obstacle: ObstacleFrame
     params: fc.SimulationParams
     """Parameters of the main arm in force, SI."""
+    joint_limits: JointLimitFrame
+    """The joint-limit mode, the robot's limits and each arm's smallest margin to them now."""
     w_unit: str
     """Unit of the manipulability w and of DLS w0 for the current task ("m³", "m²")."""
     ghosts: tuple[str, ...]
@@ -224,6 +227,7 @@ class FrameBuilder:
             target_version=s.target.version,
             obstacle=_obstacle_frame(s, state),
             params=params_si,
+            joint_limits=JointLimitFrame.of(s.joint_limits, robot.chain, {n: a.q for n, a in arms.items()}),
             w_unit=w_unit(s.params),
             ghosts=s.arms.ghosts,
             playing=s.playing,

@@ -25,6 +25,7 @@ import fi_core as fc
 from app.session import case_player, targets
 from app.session.arms import ARMS, GHOST_METHODS, ArmSet, ArmStepError
 from app.session.case_player import CasePlayer
+from app.session.joint_limits import JointLimitSettings
 from app.session.obstacle import ObstacleSettings
 from app.session.recorder import Recorder
 from app.session.target_source import TargetSource
@@ -102,6 +103,8 @@ class Session:
         self.view_version = 0
         """Increases when the view should frame the scene again (new robot, case loaded)."""
         self.obstacle_version = 0
+        self.joint_limits = JointLimitSettings()
+        """The joint-limit mode (off by default), applied to every arm by ``push_params``."""
         self.case = CasePlayer()
         self._case_titles: dict[str, str] | None = None
         label = next((k for k, v in self.robot_choices.items() if tuple(v) == tuple(model_source)), None)
@@ -156,10 +159,19 @@ class Session:
     # ------------------------------------------------------------------ parameters and reference
     def push_params(self, params: fc.SimulationParams, obstacle: ObstacleSettings) -> None:
         """Validate and install parameters and obstacle on every arm, atomically (session unit)."""
-        params = params.replace(obstacle=obstacle.in_force())
+        params = params.replace(obstacle=obstacle.in_force(), **self.joint_limits.fields(self.chain))
         points = fc.make_control_points(self.chain, obstacle.control_points, self.arms.ee_index, self.arms.ee_point)
         self.arms.set_params(params, points)
         self.params, self.obstacle = params, obstacle
+
+    def set_joint_limits(self, settings: JointLimitSettings) -> None:
+        """Install a joint-limit mode on every arm (nothing changes if the parameters are rejected)."""
+        old, self.joint_limits = self.joint_limits, settings
+        try:
+            self.push_params(self.params, self.obstacle)
+        except Exception:
+            self.joint_limits = old
+            raise
 
     def set_reference(self) -> None:
         """The arms follow the target source's reference."""
@@ -178,7 +190,9 @@ class Session:
             self.install(model, label, units)
         self.obstacle = ObstacleSettings.from_obstacle(setup.obstacle, setup.control_points, self.obstacle)
         self.obstacle_version += 1
-        # The case's gains, task and locks; the displayed arms keep the demo's joint speed limit.
+        # The case's gains, task and locks; the displayed arms keep the demo's joint speed limit. The paper's
+        # cases have no joint limits: the mode goes off (the user may turn it on again during the case).
+        self.joint_limits = self.joint_limits.replace(enabled=False)
         self.params = setup.params.replace(
             joint_mask=None if setup.joint_mask is None else tuple(setup.joint_mask),
             joint_speed_limit=self.params.joint_speed_limit,

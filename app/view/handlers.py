@@ -180,6 +180,22 @@ def obstacle_moved(position: Sequence[float], wxyz: Sequence[float]) -> cmd.SetO
     return cmd.SetObstaclePose(vector(position, 3), vector(wxyz, 4))  # type: ignore[arg-type]
 
 
+# --------------------------------------------------------------------------- Joint limits folder
+def joint_limits_enabled(enabled: bool) -> cmd.SetJointLimits:
+    """Respect joint limits: the objective row of K_+ for every arm (``app.session.joint_limits``)."""
+    return cmd.SetJointLimits(enabled=enabled)
+
+
+def joint_limits_clamp(enabled: bool) -> cmd.SetJointLimits:
+    """Also clamp joint velocities at the limits."""
+    return cmd.SetJointLimits(clamp=enabled)
+
+
+def joint_limits_gain_exponent(exponent: float) -> cmd.SetJointLimits:
+    """alpha_l slider, log scale: alpha_l = 10 ** exponent."""
+    return cmd.SetJointLimits(gain=pow10(exponent))
+
+
 # --------------------------------------------------------------------------- Simulation folder
 def play_pause(playing_now: bool) -> cmd.SetPlaying:
     """Play/pause button: the opposite of what the latest frame shows."""

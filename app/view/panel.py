@@ -22,6 +22,7 @@ from app.session.dispatch import TIME_SCALE_RANGE
 from app.session.frame import Frame
 from app.view import handlers as h
 from app.view.bindings import Bindings
+from app.view.joint_limit_controls import JointLimitControls
 from app.view.plots import Plots
 from app.view.scene import Scene
 from app.view.status import rate_text, status_text
@@ -89,6 +90,7 @@ class Panel:
         self.plots = Plots(gui, self.tab_plots)
         self.panel_plots.dock_left()
         self.panel_plots.set_width(PLOTS_WIDTH)
+        self.joint_limit_controls = JointLimitControls(self, frame)  # its folder, and its chart under the plots
         gui.main_panel.dock_right()  # the 3D view in between, nothing floating over it
         with gui.add_folder("Export", expand_by_default=False):
             gui.add_markdown("The last run (up to 2 min at 100 Hz, every arm): t, q, q̇, target, errors, w, speeds. SI.")
@@ -161,6 +163,7 @@ class Panel:
         self.gui_dls_w0.hint = f"DLS damps when the manipulability w < w0 ({frame.w_unit}; the slider shows log10 w0)"
         self.gui_play.icon = viser.Icon.PLAYER_PAUSE if frame.playing else viser.Icon.PLAYER_PLAY
         self.plots.update(frame)
+        self.joint_limit_controls.refresh(frame)
 
 
 def _locked(index: int, frame: Frame) -> bool | None:

@@ -126,3 +126,10 @@ def test_cases_module_imports_neither_viser_nor_matplotlib():
     code = "import sys, app.paper.cases; print(any(m in sys.modules for m in ('viser', 'matplotlib')))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_public_names_exist():
+    """``cases.__all__`` is the API the app, the sweep and the reproduction import: no stale names."""
+    missing = [name for name in cases.__all__ if not hasattr(cases, name)]
+    assert not missing
+    assert {"CASES", "TRANSIENT", "UNITS", "CaseSetup", "RunSpec", "build", "build_run"} <= set(cases.__all__)

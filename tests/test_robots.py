@@ -162,7 +162,7 @@ def test_new_urdf_is_fresh_and_has_meshes(model):
 
 
 def test_arrays_are_read_only_copies(model):
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         model.q_default[0] = 1.0
     lower = model.lower
     lower[0] = 123.0

@@ -193,3 +193,16 @@ def test_unknown_case_is_a_clear_error_with_a_nonzero_exit(tmp_path, capsys):
     assert cli.main(["reproduce", "bogus", "--out", str(tmp_path)]) != 0
     assert reproduce.main(["case1", "--units", "mm", "--out", str(tmp_path)]) == 2
     assert "invalid choice: 'mm'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("name", "power"), [("case1", 3), ("case3", 3), ("case4", 2)])
+def test_w_and_w0_carry_one_length_per_position_row(name, power, tmp_path):
+    """w of the task rows (the w DLS compares with w0) scales with length^power: Case III's pose task is
+    cm^3 (its orientation rows are unitless), the planar arm m^2; summary and CSV say so."""
+    short = {"duration": 0.01, "dt": 0.01}
+    cm, m = simulate(cases.build(name, "cm", **short)), simulate(cases.build(name, "m", **short))
+    assert cm.manipulability[0] / m.manipulability[0] == pytest.approx(100.0**power, rel=1e-9)
+    units = cm.summary["param_units"]
+    assert units["dls_w0"] == units["manipulability"] == f"cm^{power}"
+    reproduce.write_csv(cm, tmp_path / "run.csv")
+    assert f"w_cm{power}" in (tmp_path / "run.csv").read_text().splitlines()[0].split(",")

@@ -264,14 +264,14 @@ def _json_gain(gamma) -> float | list:
 
 def _param_units(setup: CaseSetup) -> dict[str, str]:
     u = setup.units
-    out = {
+    w_unit = f"{u}^{_position_rows(setup.params)}"  # DLS's w0 is compared with w: the same unit
+    return {
         "gamma": f"1/(s {u}^2)",
         "lambda": "1/s",
         "dls_delta": f"{u}^2",
-        "dls_w0": f"{u}^{_position_rows(setup.params)}",
+        "dls_w0": w_unit,
+        "manipulability": w_unit,
     }
-    out["manipulability"] = f"{u}^{setup.params.task_dim}" if setup.params.task == "position" else f"{u}^3"
-    return out
 
 
 # ---------------------------------------------------------------------------------------------- output
@@ -283,8 +283,7 @@ def write_csv(result: RunResult, path: Path) -> None:
     idx = np.arange(0, len(result.t), every)
     if len(result.t) and idx[-1] != len(result.t) - 1:
         idx = np.append(idx, len(result.t) - 1)
-    m = result.setup.params.task_dim
-    w_unit = f"{u}{m}" if result.setup.params.task == "position" else f"{u}3"
+    w_unit = f"{u}{_position_rows(result.setup.params)}"
     header = (
         ["t_s"]
         + [f"q{i + 1}_rad" for i in range(n)]
@@ -471,5 +470,9 @@ def _reproduce(names: list[str], args: argparse.Namespace, out: Path) -> None:
 
 
 def _position_rows(params) -> int:
-    # w = sqrt(det(K K^T)) carries one length per position row (orientation rows are unitless).
+    """The power of the length unit in w = sqrt(det(K K^T)) of the task rows (and so in DLS's w0).
+
+    One length per position row; the orientation rows of a pose task are unitless (a pose task w is in
+    cm^3, not cm^6), and the obstacle row is not part of K.
+    """
     return 3 if params.task == "pose" else len(params.position_axes)

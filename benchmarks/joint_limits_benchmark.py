@@ -5,8 +5,8 @@ run). The UR5 and the Panda (``robots.load``) track a circle (pose and position 
 pinv and DLS, dt = 1 ms, in three modes: ``off`` (``joint_limits=None``: the hot path must cost what it did
 before the mode existed), ``objective`` (the limit row of eqs. 23-25) and ``objective+clamp`` (plus the hard
 velocity clamp). Run it with ``PYTHONPATH=<an older checkout>`` to time ``off`` on code without the mode
-(the other modes are then skipped). Interleaved blocks, median CPU time, one BLAS thread, as in
-``core_benchmark.py``.
+(the other modes are then skipped; ``--off-only`` times the same table on this code). Interleaved blocks,
+median CPU time, one BLAS thread, as in ``core_benchmark.py``.
 """
 
 from __future__ import annotations
@@ -44,9 +44,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--rounds", type=int, default=15, help="interleaved blocks per candidate (median taken)")
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
+    parser.add_argument("--off-only", action="store_true", help="time the mode off only (the same table as old code)")
     args = parser.parse_args(argv)
     rounds, block = (3, 50) if args.quick else (args.rounds, 300)
-    modes = ("off", "objective", "objective+clamp") if HAS_LIMITS else ("off",)
+    modes = ("off", "objective", "objective+clamp") if HAS_LIMITS and not args.off_only else ("off",)
     print("Simulation.step with the joint-limit mode off / objective / objective + clamp, median us per step")
     print(f"{'robot':<7} {'task':<9} {'method':<7}" + "".join(f" {m:>16}" for m in modes))
     for name in ("ur5", "panda"):

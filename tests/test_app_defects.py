@@ -8,6 +8,7 @@ from __future__ import annotations
 import ast
 import dataclasses
 import logging
+import time
 from pathlib import Path
 
 import numpy as np
@@ -294,10 +295,17 @@ def test_loading_runs_beside_stepping_and_switches_are_coalesced(ur5, planar):
         return robots.load(source)
 
     r = Runner(ur5, load_model=slow_load)
-    for label in ["panda", "puma560", "zebra_zero"] * 6 + ["planar_3r"]:  # 19 switches while one loads
+    r.submit(cmd.SwitchRobot("panda"))
+    r.advance(5)
+    deadline = time.monotonic() + 30  # the loader thread starts on its own schedule (a loaded CI machine)
+    while not loads and time.monotonic() < deadline:
+        r.advance(1)
+    assert loads == ["panda"]
+    steps = r.frame.t / r.dt
+    for label in ["puma560", "zebra_zero", "panda"] * 6 + ["planar_3r"]:  # 19 switches while one loads
         r.submit(cmd.SwitchRobot(label))
         r.advance(5)  # stepping never waits for the load
-    assert r.frame.robot.name == "ur5" and r.frame.t == pytest.approx(19 * 5 * r.dt)
+    assert r.frame.robot.name == "ur5" and r.frame.t == pytest.approx((steps + 19 * 5) * r.dt)
     release.set()
     frame = r.settle()
     assert loads == ["panda", "planar_3r"]  # the one running, then only the latest

@@ -95,9 +95,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--ghosts",
-        default="dls,pinv",
+        default="fi,dls,pinv",
         metavar="LIST",
-        help="comparison arms shown at start: 'dls,pinv' (default), 'dls', 'pinv' or 'none'",
+        help="comparison arms (ghosts) enabled at start, a comma list of fi, dls, pinv (default: all three; a "
+        "ghost of the main arm's own method is never shown) or 'none'",
     )
     return parser
 

@@ -2,8 +2,11 @@
 
 The main arm runs the method chosen in the panel; each ghost runs a comparison method with the same gains,
 task, obstacle, joint locks and reference. Which methods the ghosts run, and which are enabled, is decided
-here and only here (:data:`GHOST_METHODS`, :meth:`ArmSet.enable`), so that a change of that policy is one
-edit.
+here and only here (:data:`GHOST_METHODS`, :meth:`ArmSet.enable`, :attr:`ArmSet.running`), so that a change
+of that policy is one edit. The policy: the ghosts are the *other* methods. A ghost whose method is the main
+arm's is never run (it would be a duplicate of the main arm), so with pinv as the main method the FI and DLS
+ghosts are shown, with FI the DLS and pinv ghosts. The FI ghost runs the composite law (eq. 18) with the
+main arm's Γ and "Modified law".
 
 A ghost enabled mid-run starts at the main arm's configuration, on its own clock (t = 0): its reference is
 seen ``time_offset`` seconds later so that every arm chases the same target at the same instant.
@@ -17,8 +20,8 @@ import numpy as np
 
 import fi_core as fc
 
-GHOST_METHODS = ("dls", "pinv")
-"""Methods that can drive a ghost arm."""
+GHOST_METHODS = ("fi", "dls", "pinv")
+"""Methods that can drive a ghost arm (``SimulationParams.method``)."""
 ARMS = ("main", *GHOST_METHODS)
 """Every arm's name, main first."""
 
@@ -71,6 +74,7 @@ class ArmSet:
         self.offsets = dict.fromkeys(ARMS, 0.0)
         """Per arm, main time minus its own time, s."""
         self.enabled = {g: g in ghosts for g in GHOST_METHODS}
+        """The ghosts the user asked for (a ghost of the main arm's own method is not run even if enabled)."""
         self._reference: fc.Reference = self.sims["main"].reference
 
     @property
@@ -79,19 +83,35 @@ class ArmSet:
 
     @property
     def running(self) -> tuple[str, ...]:
-        """The arms stepped and shown: "main" and the enabled ghosts."""
-        return ("main", *(g for g in GHOST_METHODS if self.enabled[g]))
+        """The arms stepped and shown: "main" and the ghosts shown (:attr:`ghosts`)."""
+        return ("main", *self.ghosts)
 
     @property
     def ghosts(self) -> tuple[str, ...]:
+        """The ghosts shown: enabled, and of another method than the main arm's (never a duplicate)."""
+        main = self.main.params.method
+        return tuple(g for g in GHOST_METHODS if self.enabled[g] and g != main)
+
+    @property
+    def enabled_ghosts(self) -> tuple[str, ...]:
+        """The ghosts enabled (the panel's checkboxes), shown or not."""
         return tuple(g for g in GHOST_METHODS if self.enabled[g])
 
-    def set_params(self, params: fc.SimulationParams, control_points: fc.ControlPoints) -> None:
+    def set_params(self, params: fc.SimulationParams, control_points: fc.ControlPoints) -> tuple[str, ...]:
         """Install parameters on every arm (ghosts with their own method). The main arm validates first:
-        if it refuses (e.g. a joint mask of the wrong length) nothing has changed."""
+        if it refuses (e.g. a joint mask of the wrong length) nothing has changed.
+
+        Returns the ghosts that appeared because the main arm changed method (they start from the main arm's
+        configuration now, like a ghost enabled mid-run).
+        """
+        before = self.ghosts
         for name in ARMS:
-            self.sims[name].set_params(params if name == "main" else params.replace(method=name))
+            self.sims[name].set_params(params if name == "main" else _ghost_params(params, name))
             self.sims[name].set_control_points(control_points)
+        appeared = tuple(g for g in self.ghosts if g not in before)
+        for g in appeared:
+            self._start_ghost(g)
+        return appeared
 
     def set_reference(self, reference: fc.Reference) -> None:
         self._reference = reference
@@ -144,9 +164,20 @@ class ArmSet:
         if self.enabled[method] == enabled:
             return False
         self.enabled[method] = enabled
-        if enabled:  # start from where the main arm is now, on the same clock
-            ghost = self.sims[method]
-            ghost.reset(self.main.q)
-            self.offsets[method] = self.main.t - ghost.t
-            self.set_reference(self._reference)
+        if enabled:
+            self._start_ghost(method)
         return True
+
+    def _start_ghost(self, method: str) -> None:
+        """A ghost starts from where the main arm is now, on the same clock."""
+        ghost = self.sims[method]
+        ghost.reset(self.main.q)
+        self.offsets[method] = self.main.t - ghost.t
+        self.set_reference(self._reference)
+
+
+def _ghost_params(params: fc.SimulationParams, method: str) -> fc.SimulationParams:
+    """A ghost's parameters: the main arm's with the ghost's method (the FI ghost on the composite law)."""
+    if method == "fi":
+        return params.replace(method="fi", law="composite" if params.method != "fi" else params.law)
+    return params.replace(method=method)

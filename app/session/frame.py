@@ -118,6 +118,9 @@ class Frame:
     w_unit: str
     """Unit of the manipulability w and of DLS w0 for the current task ("m³", "m²")."""
     ghosts: tuple[str, ...]
+    """The ghosts shown (enabled, and not of the main arm's own method)."""
+    ghost_choices: tuple[str, ...]
+    """The ghosts enabled in the panel, shown or not."""
     playing: bool
     error: str | None
     """Why the run paused (a failed step), or None."""
@@ -226,6 +229,7 @@ class FrameBuilder:
             params=params_si,
             w_unit=w_unit(s.params),
             ghosts=s.arms.ghosts,
+            ghost_choices=s.arms.enabled_ghosts,
             playing=s.playing,
             error=s.error,
             notice=s.notice,

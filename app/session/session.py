@@ -138,7 +138,7 @@ class Session:
     def build_arms(self, q: np.ndarray, ee_link: str | int, ee_point: np.ndarray) -> None:
         """New simulations (t = 0, Theta = 0) of every arm at q, controlling ``ee_point`` (session unit) of
         link ``ee_link``; the ghosts enabled so far stay enabled."""
-        ghosts = self.arms.ghosts if hasattr(self, "arms") else self._ghosts
+        ghosts = self.arms.enabled_ghosts if hasattr(self, "arms") else self._ghosts
         self.arms = ArmSet(self.chain, q, self.chain.link_index(ee_link), ee_point, ghosts)
         self.push_params(self.params, self.obstacle)
 
@@ -158,7 +158,8 @@ class Session:
         """Validate and install parameters and obstacle on every arm, atomically (session unit)."""
         params = params.replace(obstacle=obstacle.in_force())
         points = fc.make_control_points(self.chain, obstacle.control_points, self.arms.ee_index, self.arms.ee_point)
-        self.arms.set_params(params, points)
+        for ghost in self.arms.set_params(params, points):  # shown since the main arm changed method
+            self.recorder.forget(ghost)
         self.params, self.obstacle = params, obstacle
 
     def set_reference(self) -> None:

@@ -3,10 +3,10 @@
 What the user sees:
 
 * the robot (its URDF meshes, :mod:`app.view.robot_view`) and its end-effector frame;
-* ghost robots driven by DLS (orange) and pinv (red) from the same target, hidden while they coincide
-  with the main arm and fading in as they part;
-* the target: a transform gizmo with a small sphere (rotation rings hidden in the position-only task);
-* trails of the end-effector (blue; ghosts in their colours) and of the reference (green), last 3 s;
+* ghost robots driven by the other methods from the same target (FI teal, DLS orange, pinv red; never
+  the main arm's own method), hidden while they coincide with the main arm and fading in as they part;
+* the target: a transform gizmo with a yellow ball (rotation rings hidden in the position-only task);
+* trails of the end-effector (blue; ghosts in their colours) and of the reference (yellow), last 3 s;
 * the obstacle (while avoidance is on): a semi-transparent ellipsoid with the semi-axes ``radii`` along the
   columns of R_f (the level set f = alpha/e of eq. 36), its own gizmo (position = mu, rotation = R_f), and
   the control points where f is evaluated;
@@ -28,6 +28,7 @@ import numpy as np
 import viser
 
 import fi_core as fc
+from app.session.arms import GHOST_METHODS
 from app.session.frame import Frame
 from app.view import camera, handlers
 from app.view.robot_view import RobotView
@@ -36,9 +37,11 @@ logger = logging.getLogger(__name__)
 
 COLORS = {
     "main": (0x1C, 0x7E, 0xD6),
+    "fi": (0x12, 0xB8, 0x86),
     "dls": (0xF0, 0x8C, 0x00),
     "pinv": (0xE0, 0x31, 0x31),
-    "target": (0x2F, 0x9E, 0x44),
+    # Yellow, not green: the gizmo's own arrows and rings are red, green and blue.
+    "target": (0xFF, 0xD4, 0x3B),
     "obstacle": (0x86, 0x2E, 0x9C),
 }
 """RGB colour of each arm and marker (the plots use the same)."""
@@ -95,7 +98,7 @@ class Scene:
             "/grid", width=4 * reach, height=4 * reach, cell_size=reach / 8, section_size=reach / 2, plane="xy"
         )
         self.robots = {"main": RobotView(self.server, robot.model, "/robot", None)}
-        for ghost in ("dls", "pinv"):
+        for ghost in GHOST_METHODS:
             self.robots[ghost] = RobotView(self.server, robot.model, f"/ghost_{ghost}", COLORS[ghost])
         self._build_markers(0.12 * reach)
         self._nodes = [grid, self.ee_frame, self.target, self.obstacle, self.control_points, self.ellipsoid]
@@ -138,7 +141,7 @@ class Scene:
             name: scene.add_line_segments(
                 f"/trails/{name}", np.zeros((1, 2, 3)), COLORS[name], thickness=s / (12 if name == "main" else 20)
             )
-            for name in ("main", "dls", "pinv", "target")
+            for name in ("main", *GHOST_METHODS, "target")
         }
 
     def invalidate(self) -> None:
@@ -256,7 +259,7 @@ class Scene:
         tg = [history.column(c) for c in ("target_x", "target_y", "target_z")]
         data = history.buffers["main"].last(rows, every=2)
         out = {"main": data[:, ee], "target": data[:, tg]}
-        for ghost in ("dls", "pinv"):
+        for ghost in GHOST_METHODS:
             out[ghost] = history.buffers[ghost].last(rows, every=2)[:, ee]
         return out
 

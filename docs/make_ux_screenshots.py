@@ -1,0 +1,100 @@
+"""Screenshots of issue 12's items 1-3 and 6 (docs/figures/ux_*.png), at 1280 x 720 in headless Chromium.
+
+    PYTHONPATH=. python3 docs/make_ux_screenshots.py --tag after [--out docs/figures]
+
+Starts the demo in-process on the UR5, drives it through the runner (main method pinv, a Γ typed in, ...)
+and saves one small PNG (palette, < 200 kB) per item: ``ux_<item>_<tag>.png``. Run from an older checkout
+with ``--tag before`` to get the comparison images (the script only uses the runner's commands).
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from tests.browser_flags import CHROMIUM, CHROMIUM_ARGS  # noqa: E402  (one list for every script)
+
+
+def _save(page, path: Path) -> None:
+    from PIL import Image
+
+    png = page.screenshot()
+    img = Image.open(io.BytesIO(png)).convert("RGB").quantize(colors=96)
+    img.save(path, optimize=True)
+    print(f"wrote {path} ({path.stat().st_size // 1024} kB)")
+
+
+def _settle(demo, seconds: float) -> None:
+    """Let the runner run ``seconds`` of wall time (the scene and plots reach the page)."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        time.sleep(0.1)
+
+
+def _show(page, text: str) -> None:
+    """Open the folder titled ``text`` (if collapsed) and scroll it into view."""
+    page.get_by_text(text, exact=True).first.scroll_into_view_if_needed()
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tag", required=True, help="before or after")
+    parser.add_argument("--out", default=str(REPO / "docs" / "figures"))
+    args = parser.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    from playwright.sync_api import sync_playwright
+
+    from app import server
+    from app.session import commands as cmd
+
+    srv, demo = server.start(server.build_parser().parse_args(["--port", "0"]))
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+            page = browser.new_page(viewport={"width": 1280, "height": 720})
+            page.goto(f"http://127.0.0.1:{srv.get_port()}")
+            page.get_by_text("FI composite (eq. 18)").first.wait_for(timeout=60_000)
+            try:
+                page.get_by_text("Software WebGL rendering detected").first.wait_for(timeout=10_000)
+                page.locator(".mantine-Notification-closeButton").first.click()
+            except Exception:  # no notice this time
+                pass
+            run = demo.runner.submit
+            # 6: the page as it opens (status line, plots, intro), after a drag through the shoulder.
+            run(cmd.SetTargetSource("line through singularity"))
+            _settle(demo, 6.0)
+            _save(page, out / f"ux_6_{args.tag}.png")
+            # 1: Γ = 1e5 typed; the Solver folder in view.
+            run(cmd.UpdateParams.of(gamma=1e5))
+            _settle(demo, 1.5)
+            _show(page, "Solver")
+            _settle(demo, 1.0)
+            _save(page, out / f"ux_1_{args.tag}.png")
+            # 2 and 3: pinv as the main method (the comparison, the controls that do not apply).
+            run(cmd.UpdateParams.of(method="pinv", law="composite"))
+            _settle(demo, 4.0)
+            _show(page, "Solver")
+            _settle(demo, 1.0)
+            _save(page, out / f"ux_2_{args.tag}.png")
+            run(cmd.UpdateParams.of(task="position"))
+            _settle(demo, 1.5)
+            _show(page, "Solver")
+            _settle(demo, 1.0)
+            _save(page, out / f"ux_3_{args.tag}.png")
+            browser.close()
+    finally:
+        demo.stop()
+        srv.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

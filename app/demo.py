@@ -5,6 +5,11 @@ simulation state) to the view (:mod:`app.view`: scene, panel, plots, which read 
 send nothing but commands), and runs a render thread that shows the latest frame in the scene at up to
 ``RENDER_HZ`` and refreshes the panel and plots at ``PANEL_HZ``. Browsers can connect and leave at any
 time: they all see the one shared scene.
+
+While no browser is connected the demo idles (issue 12, item 8): the runner steps nothing and the render
+thread draws nothing (each wakes up twice a second), whatever plays; the session clock stands still, so a
+browser that connects sees the run resume where it stopped (time never jumps). ``pause_unwatched=False``
+keeps it running (tests of the threads).
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from collections.abc import Mapping
 
 import viser
 
+from app.session.commands import SetIdle
 from app.session.runner import Runner
 from app.view.panel import Panel
 from app.view.scene import Scene
@@ -26,6 +32,8 @@ RENDER_HZ = 60.0
 SLOW_RENDER_HZ = 20.0
 """Render rate while the simulation falls behind real time: the view gives way to the simulation."""
 PANEL_HZ = 4.0
+IDLE_PERIOD = 0.5
+"""Seconds between two looks of the render thread while nobody is connected."""
 
 
 class Demo:
@@ -36,6 +44,7 @@ class Demo:
         runner: The simulation (not started yet).
         robot_choices: Robot dropdown label -> (name or URDF path, ee_link or None), the robots known at
             start-up (default: the runner's).
+        pause_unwatched: Idle (no stepping, no drawing) while no browser is connected.
     """
 
     def __init__(
@@ -43,9 +52,13 @@ class Demo:
         server: viser.ViserServer,
         runner: Runner,
         robot_choices: Mapping[str, tuple[str, str | None]] | None = None,
+        pause_unwatched: bool = True,
     ) -> None:
         self.server = server
         self.runner = runner
+        self.pause_unwatched = bool(pause_unwatched)
+        self._clients_lock = threading.Lock()
+        self._clients: set[int] = set(server.get_clients())
         if robot_choices is not None:
             runner.set_robot_choices(robot_choices)
         frame = runner.frame
@@ -59,6 +72,30 @@ class Demo:
         self._failure: str | None = None
         self.failures = 0
         """Frames the view failed to show (each distinct failure is logged once)."""
+        server.on_client_connect(self.on_client_connect)
+        server.on_client_disconnect(self.on_client_disconnect)
+        self._watched_changed()
+
+    # ------------------------------------------------------------------ who is watching
+    @property
+    def watched(self) -> bool:
+        """True while at least one browser is connected (or the demo never idles)."""
+        with self._clients_lock:
+            return bool(self._clients) or not self.pause_unwatched
+
+    def on_client_connect(self, client: viser.ClientHandle) -> None:
+        with self._clients_lock:
+            self._clients.add(client.client_id)
+        self._watched_changed()
+
+    def on_client_disconnect(self, client: viser.ClientHandle) -> None:
+        with self._clients_lock:
+            self._clients.discard(client.client_id)
+        self._watched_changed()
+
+    def _watched_changed(self) -> None:
+        """The runner idles while nobody watches (its clock stands still), and resumes on a connection."""
+        self.runner.submit(SetIdle(not self.watched))
 
     def render_once(self, panel: bool = True) -> None:
         """Show the runner's latest frame now (the render loop's body; tests call it directly).
@@ -85,6 +122,9 @@ class Demo:
 
     def _render_loop(self) -> None:
         while not self._stop.is_set():
+            if not self.watched:  # nobody to draw for: look again later (a connection resumes drawing)
+                self._stop.wait(IDLE_PERIOD)
+                continue
             start = time.perf_counter()
             frame = self.runner.frame
             # Both threads share one interpreter (and its lock): when the machine cannot keep up, drawing less

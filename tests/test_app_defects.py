@@ -19,6 +19,7 @@ from app.demo import Demo
 from app.paper import cases
 from app.session import case_player
 from app.session import commands as cmd
+from app.session.export import run_csv
 from app.session.runner import Runner
 from app.view import camera, plots
 from app.view.robot_view import GHOST_OPACITY
@@ -84,7 +85,8 @@ def test_defect2_choosing_a_case_keeps_its_parameters_exactly(demo, name):
     got, want = fields(demo.runner.session.params), fields(setup.params)
     want["joint_speed_limit"] = got["joint_speed_limit"]  # the demo's speed limit (not part of the case)
     assert got == want
-    assert demo.gui.gui_dls_w0.value == pytest.approx(np.log10(demo.runner.frame.params.dls_w0))
+    assert demo.gui.gui_dls_w0.value[0] == pytest.approx(np.log10(demo.runner.frame.params.dls_w0))
+    assert float(demo.gui.gui_dls_w0_box.value) == pytest.approx(demo.runner.frame.params.dls_w0, rel=1e-3)
 
 
 @pytest.mark.parametrize("preset", ["shoulder singular", "elbow singular", "wrist singular"])
@@ -119,9 +121,10 @@ def test_defect3_time_keeps_running_when_a_drag_leaves_a_case_and_the_locks_are_
     for arm in frame.arms:
         t = times(frame, arm)
         assert len(t) > 50 and np.all(np.diff(t) > 0), arm
-    rows = [line.split(",") for line in frame.history.to_csv().decode().splitlines()[2:]]
-    csv_t = np.array([float(r[2]) for r in rows if r[0] == "main"])
-    assert np.all(np.diff(csv_t) > 0)
+    rows = [line.split(",") for line in run_csv(frame.history, 6, {}).decode().splitlines()[1:]]
+    for column in (2, 3):  # t_s (from the file's first row) and session_t_s
+        csv_t = np.array([float(r[column]) for r in rows if r[0] == "main"])
+        assert np.all(np.diff(csv_t) > 0)
 
 
 def test_defect3_a_looping_case_keeps_time_increasing(runner):

@@ -54,12 +54,15 @@ def settle(demo, steps=1):
 @pytest.mark.parametrize(
     ("control", "value", "field", "expected"),
     [
-        ("gui_gamma", 6.0, "gamma", 1e6),
-        ("gui_gamma", 10.0, "gamma", 1e10),
+        ("gui_gamma", (6.0,), "gamma", 1e6),
+        ("gui_gamma", (10.0,), "gamma", 1e10),
+        ("gui_gamma_box", "5", "gamma", 5.0),
+        ("gui_gamma_box", "2.5e5", "gamma", 2.5e5),
         ("gui_lambda_p", 50.0, "lambda_p", 50.0),
         ("gui_lambda_o", 2.0, "lambda_o", 2.0),
         ("gui_dls_delta", 0.2, "dls_delta", 0.2),
-        ("gui_dls_w0", -5.0, "dls_w0", 1e-5),
+        ("gui_dls_w0", (-5.0,), "dls_w0", 1e-5),
+        ("gui_dls_w0_box", "0.002", "dls_w0", 2e-3),
         ("gui_speed_limit", 20.0, "joint_speed_limit", 20.0),
     ],
 )
@@ -70,14 +73,14 @@ def test_sliders_change_every_arm(demo, control, value, field, expected):
         assert getattr(sim(demo, arm).params, field) == pytest.approx(expected)
 
 
-def test_log_sliders_show_their_value_in_the_label(demo):
-    demo.gui.gui_gamma.value = 7.0
-    demo.gui.gui_dls_w0.value = -2.0
-    demo.gui.gui_alpha.value = 3.0
+def test_log_sliders_show_their_value_in_the_box_beside_them(demo):
+    demo.gui.gui_gamma.value = (7.0,)
+    demo.gui.gui_dls_w0.value = (-2.0,)
+    demo.gui.gui_alpha.value = (3.0,)
     settle(demo)
-    assert "1e+07" in demo.gui.gui_gamma.label
-    assert "0.01" in demo.gui.gui_dls_w0.label
-    assert "1e+03" in demo.gui.gui_alpha.label
+    assert demo.gui.gui_gamma_box.value == "1e7"
+    assert demo.gui.gui_dls_w0_box.value == "0.01"
+    assert demo.gui.gui_alpha_box.value == "1000"
 
 
 def test_speed_and_time_scale_sliders(demo):
@@ -127,7 +130,7 @@ def test_choosing_a_case_study_switches_robot_and_sets_the_controls(demo):
     assert frame.case == "case4" and frame.robot.name == "planar_3r"
     assert demo.gui.gui_obstacle.value is True  # the case's obstacle, shown in the panel
     assert demo.gui.gui_robot.value == "planar_3r" and len(demo.gui.gui_locks) == 3
-    assert demo.gui.gui_gamma.value == pytest.approx(np.log10(frame.params.gamma))
+    assert demo.gui.gui_gamma.value[0] == pytest.approx(np.log10(frame.params.gamma))
     assert demo.gui.gui_source.value == label
 
 
@@ -179,7 +182,7 @@ def test_control_points_dropdown_and_obstacle_controls(demo):
     demo.gui.gui_obstacle.value = True
     demo.gui.gui_points.value = "joints"
     demo.gui.gui_radii.value = (0.05, 0.1, 0.2)
-    demo.gui.gui_alpha.value = 2.0
+    demo.gui.gui_alpha.value = (2.0,)
     frame = settle(demo)
     obstacle = demo.runner.session.params.obstacle
     assert obstacle is not None and obstacle.alpha == pytest.approx(100.0)
@@ -238,13 +241,14 @@ def test_reset_theta_and_reset_target_buttons(demo):
     np.testing.assert_allclose(demo.scene.target.position, frame.target_position)
 
 
-def test_export_button_sends_the_csv(demo, monkeypatch):
+def test_export_button_downloads_the_csv_at_once(demo, monkeypatch):
     settle(demo, 100)
     sent = []
-    monkeypatch.setattr(demo.server, "send_file_download", lambda name, data, **kw: sent.append((name, data)))
+    monkeypatch.setattr(demo.server, "send_file_download", lambda name, data, **kw: sent.append((name, data, kw)))
     demo.gui.gui_export.value = True
-    assert sent and sent[0][0] == "fi-demo-run.csv"
-    assert sent[0][1].decode().splitlines()[1].startswith("arm,method,t,q1")
+    assert len(sent) == 1 and sent[0][0] == "fi-demo-ur5.csv"
+    assert sent[0][2] == {"save_immediately": True}  # saved at once, no notification with a link to click
+    assert sent[0][1].decode().splitlines()[0].startswith("arm,method,t_s,session_t_s,q1_rad")
 
 
 # ------------------------------------------------------------------ gizmos (only a browser fires them)
@@ -270,7 +274,9 @@ def test_scene_follows_the_frame(demo):
     view = demo.scene.robots["main"]
     T = demo.runner.session.model.chain.forward(frame.arms["main"].q).T_world_joint
     np.testing.assert_allclose(view.frames[-1].position, T[-1, :3, 3])
-    assert all(trail.visible for trail in demo.scene.trails.values())
+    shown = ("main", "target", *frame.ghosts)
+    assert all(trail.visible == (name in shown) for name, trail in demo.scene.trails.items())
+    assert not demo.scene.trails["fi"].visible  # the FI main arm has no FI ghost
     assert np.all(np.isfinite(demo.scene.ellipsoid.scale)) and min(demo.scene.ellipsoid.scale) > 0
 
 
@@ -310,11 +316,11 @@ def test_demo_threads_run_and_stop_cleanly(ur5):
     before = set(threading.enumerate())
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     runner = Runner(ur5)
-    demo = Demo(server, runner, {"ur5": ("ur5", None)})
+    demo = Demo(server, runner, {"ur5": ("ur5", None)}, pause_unwatched=False)
     demo.start()
     try:
         assert wait_for(lambda: runner.frame.t >= 0.2) and demo.running
-        demo.gui.gui_gamma.value = 5.0  # from another thread while both run
+        demo.gui.gui_gamma.value = (5.0,)  # from another thread while both run
         assert wait_for(lambda: runner.frame.params.gamma == pytest.approx(1e5))
     finally:
         demo.stop()

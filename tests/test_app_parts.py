@@ -13,8 +13,8 @@ import fi_core as fc
 import robots
 from app.session import commands as cmd
 from app.session import diagnostics, targets
-from app.session.arms import ARMS
-from app.session.history import History, RingBuffer, run_columns
+from app.session.export import run_csv
+from app.session.history import History, RingBuffer
 from app.session.units import Units
 from app.view import handlers
 
@@ -33,6 +33,9 @@ def test_ring_buffer_keeps_the_latest_rows_in_order():
     buf.clear()
     assert len(buf) == 0 and buf.last(end=view_end).shape == (0, 2)  # a view never sees cleared rows
 
+
+ARMS = ("main", "dls", "pinv")
+"""The arms running by default: the FI main arm and the DLS and pinv ghosts (no FI ghost of an FI arm)."""
 
 def test_a_history_view_sees_the_rows_up_to_its_frame_only():
     history = History(("main",), n_dof=1, capacity=100)
@@ -53,20 +56,40 @@ def test_ring_buffer_validates():
         buf.column("y")
 
 
-def test_history_csv_has_a_header_and_one_row_per_arm_and_instant(runner):
+def test_history_csv_is_plain_with_one_header_row_and_one_row_per_arm_and_instant(runner):
     frame = runner.advance(200)
-    text = frame.history.to_csv({name: arm.label for name, arm in frame.arms.items()}).decode()
-    lines = text.splitlines()
-    assert lines[0].startswith("#") and "SI units" in lines[0]
-    rows = list(csv.reader(io.StringIO("\n".join(lines[1:]))))
+    text = run_csv(frame.history, 6, {name: arm.label for name, arm in frame.arms.items()}).decode()
+    rows = list(csv.reader(io.StringIO(text)))  # no comment line: any CSV reader takes the first row as header
     header, body = rows[0], rows[1:]
-    assert header[:2] == ["arm", "method"] and header[2:] == list(run_columns(6))
+    assert header[:5] == ["arm", "method", "t_s", "session_t_s", "q1_rad"]
+    assert "q6_wrapped_rad" in header and "qdot1_rad_per_s" in header and "manipulability_m3" in header
+    assert all(len(r) == len(header) for r in body)
     per_arm = {a: [r for r in body if r[0] == a] for a in ARMS}
     assert all(len(v) == 20 for v in per_arm.values())  # 200 steps, one row every 10
     assert per_arm["main"][0][1] == "FI composite (eq. 18)" and per_arm["pinv"][0][1] == "pinv"
     values = np.array([[float(x) for x in r[2:]] for r in per_arm["main"]])
     assert np.all(np.isfinite(values))
+    assert values[0, 0] == 0.0  # the file starts at t = 0
     np.testing.assert_allclose(np.diff(values[:, 0]), 0.01, atol=1e-9)  # one row every 10 ms, increasing
+
+
+def test_csv_time_starts_at_zero_and_angles_come_simulated_and_wrapped(ur5):
+    from app.session.runner import Runner
+
+    runner = Runner(ur5, history_seconds=1.0)
+    runner.advance(3000)  # the history keeps the last second (from session t = 2 s): the file starts at 0
+    with runner.lock:
+        sims = runner.session.arms.sims
+        for sim in sims.values():  # a joint that turned 7.5 times
+            sim.set_q(sim.q + np.array([15 * np.pi, 0, 0, 0, 0, 0]))
+    frame = runner.advance(100)
+    rows = list(csv.DictReader(io.StringIO(run_csv(frame.history, 6, {}).decode())))
+    main = [r for r in rows if r["arm"] == "main"]
+    assert float(main[0]["t_s"]) == 0.0 and float(main[0]["session_t_s"]) > 0.0
+    assert float(main[-1]["session_t_s"]) == pytest.approx(frame.t, abs=0.011)
+    q1, wrapped = float(main[-1]["q1_rad"]), float(main[-1]["q1_wrapped_rad"])
+    assert q1 > 40.0 and -np.pi <= wrapped < np.pi
+    assert math.isclose(math.remainder(q1 - wrapped, 2 * np.pi), 0.0, abs_tol=1e-6)
 
 
 def test_history_columns_and_clear():

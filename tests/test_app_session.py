@@ -15,10 +15,12 @@ import fi_core as fc
 from app.paper import cases
 from app.session import commands as cmd
 from app.session import targets
-from app.session.arms import ARMS, method_label
+from app.session.arms import method_label
 from app.session.runner import Runner
 from app.session.session import DEFAULT_SPEED_LIMIT
 
+ARMS = ("main", "dls", "pinv")
+"""The arms running by default: the FI main arm and the DLS and pinv ghosts (no FI ghost of an FI arm)."""
 
 def sim(runner, arm="main"):
     """The fi_core.Simulation of an arm (the runner's thread is stopped in these tests)."""
@@ -263,11 +265,11 @@ def test_target_far_out_of_reach_keeps_every_arm_bounded(runner, method):
     frame = runner.advance(2000)
     assert frame.error is None and finite_frame(frame)
     limit = runner.session.params.joint_speed_limit
-    for name in ARMS:
+    for name in frame.arms:  # the main arm and the ghosts of the other methods
         qdot = qdot_columns(runner, name, 50)
         assert np.max(np.abs(qdot)) <= limit * (1 + 1e-9), name
     # pinv's commanded speed is not hidden by the limit: the plots show it exploding.
-    assert frame.arms["pinv"].diagnostics.speed_commanded > 10 * limit
+    assert frame.arms["main" if method == "pinv" else "pinv"].diagnostics.speed_commanded > 10 * limit
 
 
 def test_gamma_and_alpha_at_the_sliders_maximum_stay_finite(runner):

@@ -167,6 +167,19 @@ class Reset:
 
 
 @dataclass(frozen=True)
+class RestoreDefaults:
+    """Every setting (Task, Solver, Obstacle, Simulation, ghosts) back to the robot's defaults, or to the case's
+    own while a case plays, then a Reset."""
+
+
+@dataclass(frozen=True)
+class SetIdle:
+    """Nobody is watching (True: no browser connected): stepping pauses without owing the time; False resumes."""
+
+    idle: bool
+
+
+@dataclass(frozen=True)
 class SetTimeScale:
     """Simulated seconds per wall-clock second (0.05 to 2)."""
 
@@ -191,6 +204,8 @@ Command = (
     | SetPlaying
     | StepOnce
     | Reset
+    | RestoreDefaults
+    | SetIdle
     | SetTimeScale
 )
 

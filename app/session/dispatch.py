@@ -272,6 +272,17 @@ def reset(s: Session, _: cmd.Reset) -> None:
     s.reset()
 
 
+def restore_defaults(s: Session, _: cmd.RestoreDefaults) -> None:
+    s.restore_defaults()
+    s.notice = "settings restored to " + ("the case's" if s.case.setup is not None else f"{s.model.name}'s defaults")
+
+
+def set_idle(s: Session, c: cmd.SetIdle) -> None:
+    if not isinstance(c.idle, (bool, np.bool_)):
+        raise fc.InvalidParameterError("idle", c.idle, "True or False")
+    s.idle = bool(c.idle)
+
+
 def set_time_scale(s: Session, c: cmd.SetTimeScale) -> None:
     s.time_scale = check_range("time scale", c.scale, *TIME_SCALE_RANGE)
 
@@ -294,6 +305,8 @@ HANDLERS: dict[type, Callable[[Session, Any], None]] = {
     cmd.SetPlaying: set_playing,
     cmd.StepOnce: step_once,
     cmd.Reset: reset,
+    cmd.RestoreDefaults: restore_defaults,
+    cmd.SetIdle: set_idle,
     cmd.SetTimeScale: set_time_scale,
     Loaded: loaded,
 }

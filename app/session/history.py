@@ -9,7 +9,6 @@ written). Times in a history always increase (``app.session.recorder`` keeps the
 
 from __future__ import annotations
 
-import io
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -134,26 +133,6 @@ class HistoryView:
 
     def column(self, name: str) -> int:
         return self.columns.index(name)
-
-    def to_csv(self, labels: dict[str, str] | None = None) -> bytes:
-        """The recorded run as CSV (long format: one row per arm and instant; first column ``arm``).
-
-        Args:
-            labels: Optional text per arm name (e.g. ``{"main": "fi/composite"}``) for the ``method`` column.
-        """
-        labels = labels or {}
-        out = io.StringIO()
-        out.write(
-            "# fi-demo run: SI units (m, rad, s); quaternions wxyz; speed_commanded is ||u|| before the "
-            "joint speed limit, speed_applied after it; residual = ||K Theta - I||_F (FI only, else 0)\n"
-        )
-        out.write("arm,method," + ",".join(self.columns) + "\n")
-        for name, buf in self.buffers.items():
-            rows = buf.last()
-            label = labels.get(name, name)
-            for row in rows:
-                out.write(f"{name},{label}," + ",".join(f"{x:.9g}" for x in row) + "\n")
-        return out.getvalue().encode()
 
 
 class History:

@@ -36,6 +36,9 @@ from app.session.session import Session
 
 logger = logging.getLogger(__name__)
 
+IDLE_PERIOD = 0.5
+"""Wall seconds between wake-ups of the thread while the session is idle (nobody connected)."""
+
 
 def default_robot_choices(model: Any, source: tuple[str, str | None]) -> dict[str, tuple[str, str | None]]:
     """The bundled robots, and the model's own URDF first when it is not one of them."""
@@ -215,7 +218,7 @@ class Runner:
         with self._lock:
             self._drain()
         now = self._clock()
-        due = self._pacer.due(now, s.time_scale, s.playing)
+        due = self._pacer.due(now, s.time_scale, s.playing and not s.idle)  # idle: owes nothing, no jump
         ran = 0
         while ran < due and not self._stop.is_set():
             with self._lock:
@@ -258,7 +261,8 @@ class Runner:
             try:
                 self.tick()
                 if not self._pacer.behind:  # up to date: sleep until the next batch (or a command)
-                    self._wake.wait(self._batch_period)
+                    # Nobody watching: wake up rarely (a command, e.g. a browser connecting, wakes it at once).
+                    self._wake.wait(IDLE_PERIOD if self._session.idle else self._batch_period)
                     self._wake.clear()
                 else:  # behind: yield the GIL briefly (the render thread needs it too), then catch up
                     time.sleep(0)

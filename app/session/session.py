@@ -33,6 +33,10 @@ from app.session.units import METRES, Units
 DEFAULT_SPEED_LIMIT = 2 * math.pi
 """Default joint speed limit of every displayed arm, rad/s (one turn per second)."""
 
+KEPT_ON_SWITCH = ("method", "law", "joint_speed_limit")
+"""Parameters a robot switch keeps (what is compared, and how fast the displayed arms may move); every other
+one starts from the session's defaults."""
+
 RobotChoices = Mapping[str, tuple[str, "str | None"]]
 """Robot dropdown label -> (bundled name or URDF path given at start-up, ee_link or None)."""
 
@@ -81,6 +85,8 @@ class Session:
         if base.joint_speed_limit is None:
             base = base.replace(joint_speed_limit=DEFAULT_SPEED_LIMIT)
         self.params = base
+        self.defaults = base
+        """The parameters a robot starts from (``install``) and "Restore defaults" goes back to, SI."""
         self.robot_choices = dict(robot_choices)
         self.request_load = request_load
         self._load_model = load_model
@@ -92,6 +98,8 @@ class Session:
         self.loading: tuple[str, str] | None = None
         """("robot", label) or ("case", name) being loaded, or None."""
         self.playing = True
+        self.idle = False
+        """True while nobody watches (no browser connected): the runner steps nothing, and owes nothing."""
         self.error: str | None = None
         self.paused_by_error = False
         self.notice: str | None = None
@@ -118,9 +126,12 @@ class Session:
         self.chain = model.chain if units.s == 1.0 else model.chain.scaled(1.0 / units.s)
         planar = getattr(model, "planar_axes", None)
         axes = tuple(planar) if planar else (0, 1, 2)
-        # A planar arm tracks a position in its plane; a spatial arm keeps the task chosen so far.
-        task = "position" if planar else self.params.task
-        self.params = self.params.replace(position_axes=axes, joint_mask=None, obstacle=None, task=task)
+        # A new robot starts from the defaults (a case's gains, w0 and task, or the user's, do not carry over to
+        # a robot they were not chosen for); the method compared and the joint speed limit are kept. A planar
+        # arm tracks a position in its plane.
+        kept = {name: getattr(self.params, name) for name in KEPT_ON_SWITCH}
+        task = "position" if planar else self.defaults.task
+        self.params = self.defaults.replace(**kept, position_axes=axes, joint_mask=None, obstacle=None, task=task)
         q0 = np.asarray(model.q_default, dtype=float)
         ee = self.chain.link_index(model.ee_link)
         self.geometry = targets.ArmGeometry.from_chain(self.chain, q0, ee, None, planar)
@@ -271,6 +282,25 @@ class Session:
             self.target.follow(self.target.name, self.geometry, home, 0.0)
             self.target.version += 1
             self.set_reference()
+
+    def restore_defaults(self) -> None:
+        """Every setting back to the robot's defaults (the case's own while one plays), then a Reset.
+
+        Robot's defaults: the parameters the session started with (``defaults``: gains, task, method, speed
+        limit), the obstacle off, the ghosts enabled at start, time scale and trajectory speed 1; the target
+        back on the end-effector (drag). The session clock restarts at 0 with a cleared history.
+        """
+        self.time_scale = 1.0
+        if self.paused_by_error:
+            self.playing = True
+        self.error, self.paused_by_error = None, False
+        if self.case.setup is not None:
+            self.start_case(self.case.setup, self.model)
+            return
+        self.params = self.defaults
+        self.install(self.model, self.robot_label)
+        for ghost in GHOST_METHODS:
+            self.arms.enable(ghost, ghost in self._ghosts)
 
     def case_titles(self) -> dict[str, str]:
         """Case name -> title of the paper's case studies."""

@@ -9,6 +9,10 @@ only, so a browser's concurrent change still goes through).
 Each binding remembers the ticket of the last command its widget sent; a widget is re-synchronised from a
 frame only once that frame has applied the command (``frame.applied >= ticket``), so a value the user just
 moved is never reset by a frame that predates the move.
+
+A text box that takes a number (:meth:`Bindings.bind_text`) sends a command for each keystroke that makes a
+number (browsers send every keystroke) and nothing for partial input ("1e"); a frame rewrites it only
+``grace`` seconds after the last keystroke, and only when what it holds is not the value in force.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import functools
 import logging
 import math
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -37,6 +42,14 @@ class Binding:
     """frame -> the value the widget should show (None: nothing to re-sync, e.g. a button)."""
     ticket: int = 0
     """Ticket of the last command this widget sent."""
+    parse: Callable[[Any], Any] | None = None
+    """Text boxes: text -> value, or None for partial input (nothing is sent)."""
+    format: Callable[[Any], str] | None = None
+    """Text boxes: value in force -> text."""
+    grace: float = 0.0
+    """Text boxes: seconds after a keystroke during which frames leave the box alone."""
+    edited: float = -math.inf
+    """Clock reading of the last keystroke."""
 
 
 def same(a: Any, b: Any) -> bool:
@@ -56,10 +69,12 @@ class Bindings:
 
     Args:
         submit: Queues a command, returns its ticket (``Runner.submit``).
+        clock: Seconds, monotonic (text boxes' grace after a keystroke; tests inject one).
     """
 
-    def __init__(self, submit: Callable[[Any], int]) -> None:
+    def __init__(self, submit: Callable[[Any], int], clock: Callable[[], float] = time.monotonic) -> None:
         self.submit = submit
+        self.clock = clock
         self.items: list[Binding] = []
         self._quiet = threading.local()
 
@@ -76,6 +91,22 @@ class Bindings:
         handle.on_click(functools.partial(self.on_click, binding))
         return handle
 
+    def bind_text(
+        self,
+        handle: Any,
+        parse: Callable[[Any], Any],
+        to_command: Callable[[Any], Any],
+        shown: Callable[[Frame], Any],
+        format: Callable[[Any], str],
+        grace: float,
+    ) -> Any:
+        """A text box holding a number: ``to_command(parse(text))`` when it parses, ``format(shown(frame))``
+        when a frame says another value is in force (``grace`` s after the last keystroke)."""
+        binding = Binding(handle, to_command, shown, parse=parse, format=format, grace=float(grace))
+        self.items.append(binding)
+        handle.on_update(functools.partial(self.on_update, binding))
+        return handle
+
     def unbind(self, handle: Any) -> None:
         self.items = [b for b in self.items if b.handle is not handle]
 
@@ -83,7 +114,13 @@ class Bindings:
         """A widget changed: a command, unless the panel itself is setting it."""
         if getattr(self._quiet, "handle", None) is binding.handle:
             return
-        binding.ticket = self.submit(binding.to_command(event.target.value))
+        value = event.target.value
+        if binding.parse is not None:
+            binding.edited = self.clock()
+            value = binding.parse(value)
+            if value is None:  # partial input ("1e", "-"): nothing to send yet
+                return
+        binding.ticket = self.submit(binding.to_command(value))
 
     def on_click(self, binding: Binding, _: Any) -> None:
         binding.ticket = self.submit(binding.to_command())
@@ -102,5 +139,13 @@ class Bindings:
             if binding.shown is None or frame.applied < binding.ticket:
                 continue
             wanted = binding.shown(frame)
-            if wanted is not None and not same(binding.handle.value, wanted):
+            if wanted is None:
+                continue
+            if binding.parse is not None and binding.format is not None:
+                if self.clock() - binding.edited < binding.grace:
+                    continue  # being typed in
+                typed = binding.parse(binding.handle.value)
+                if typed is None or not same(float(typed), float(wanted)):
+                    self.set_quietly(binding.handle, binding.format(wanted))
+            elif not same(binding.handle.value, wanted):
                 self.set_quietly(binding.handle, wanted)

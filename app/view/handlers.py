@@ -133,6 +133,11 @@ def gamma_exponent(exponent: float) -> cmd.UpdateParams:
     return cmd.UpdateParams.of(gamma=pow10(exponent))
 
 
+def gamma(value: float) -> cmd.UpdateParams:
+    """Gamma's value box: Gamma itself, 1/(s m^2)."""
+    return cmd.UpdateParams.of(gamma=number(value))
+
+
 def modified(enabled: bool) -> cmd.UpdateParams:
     """ "Modified law (eq. 21)" checkbox: u = Theta Theta^T K^T v instead of u = Theta v."""
     return cmd.UpdateParams.of(modified=enabled)
@@ -152,6 +157,11 @@ def dls_w0_exponent(exponent: float) -> cmd.UpdateParams:
     return cmd.UpdateParams.of(dls_w0=pow10(exponent))
 
 
+def dls_w0(value: float) -> cmd.UpdateParams:
+    """DLS w0's value box: w0 itself (m^3, or m^2 for a planar task)."""
+    return cmd.UpdateParams.of(dls_w0=number(value))
+
+
 def ghost(method_name: str, enabled: bool) -> cmd.SetGhost:
     return cmd.SetGhost(str(method_name), enabled)
 
@@ -164,6 +174,11 @@ def obstacle_enabled(enabled: bool) -> cmd.UpdateObstacle:
 def obstacle_alpha_exponent(exponent: float) -> cmd.UpdateObstacle:
     """alpha_f slider, log scale: alpha_f = 10 ** exponent."""
     return cmd.UpdateObstacle(alpha=pow10(exponent))
+
+
+def obstacle_alpha(value: float) -> cmd.UpdateObstacle:
+    """alpha_f's value box: alpha_f itself."""
+    return cmd.UpdateObstacle(alpha=number(value))
 
 
 def obstacle_radii(radii: Sequence[float]) -> cmd.UpdateObstacle:
@@ -192,6 +207,11 @@ def step() -> cmd.StepOnce:
 
 def reset() -> cmd.Reset:
     return cmd.Reset()
+
+
+def restore_defaults() -> cmd.RestoreDefaults:
+    """ "Restore defaults": every setting back to the robot's (or the case's) defaults, then Reset."""
+    return cmd.RestoreDefaults()
 
 
 def time_scale(value: float) -> cmd.SetTimeScale:

@@ -15,42 +15,31 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
 import viser
 
 from app.session.dispatch import TIME_SCALE_RANGE
 from app.session.frame import Frame
 from app.view import handlers as h
+from app.view.applicability import CONTROLS, inapplicable
 from app.view.bindings import Bindings
+from app.view.exporter import Exporter
+from app.view.log_control import LogControl
 from app.view.plots import Plots
 from app.view.scene import Scene
+from app.view.solver_folder import GAMMA_EXPONENT_RANGE, W0_EXPONENT_RANGE, refresh_solver, solver_folder
 from app.view.status import rate_text, status_text
 
-GAMMA_EXPONENT_RANGE = (0.0, 10.0)
-"""Gamma slider: 10^0 .. 10^10 1/(s m^2) (the paper's cm gains are 1e4 and 2.5e5 in SI)."""
+__all__ = ["ALPHA_EXPONENT_RANGE", "GAMMA_EXPONENT_RANGE", "W0_EXPONENT_RANGE", "Panel"]
+
 ALPHA_EXPONENT_RANGE = (-2.0, 4.0)
-W0_EXPONENT_RANGE = (-6.0, -1.0)
 LAMBDA_RANGE = (0.5, 200.0)
 PLOTS_WIDTH = 360
 """Width of the plots panel docked on the left, px."""
 INTRO = (
-    "**fi-demo: Filtered Inverse kinematics.** Drag the target (the gizmo's green ball; or pick a trajectory) "
-    "and watch the arm through singularities; ghosts: DLS orange, pinv red."
+    "**fi-demo: Filtered Inverse kinematics.** Drag the **yellow ball** (the target, at the centre of the "
+    "arrows and rings: drag an arrow or a plane to move it, a ring to turn it), or pick a trajectory in Task, "
+    "and watch the arm through singularities. Ghosts (the other methods): FI teal, DLS orange, pinv red."
 )
-
-
-def exponent(value: float) -> float:
-    """log10 of a positive gain (what a log slider shows)."""
-    return float(math.log10(max(float(value), 1e-300)))
-
-
-def _marks(low: float, high: float, every: int = 2) -> tuple[tuple[float, str], ...]:
-    return tuple((float(e), f"1e{e}") for e in range(int(low), int(high) + 1, every))
-
-
-def _scalar_gamma(frame: Frame) -> float | None:
-    g = frame.params.gamma
-    return float(g) if np.ndim(g) == 0 else None
 
 
 class Panel:
@@ -67,6 +56,7 @@ class Panel:
         self.server = server
         self.scene = scene
         self.bindings = Bindings(submit)
+        self.exporter = Exporter(server, lambda: self.last_frame)
         self._rebuild_lock = threading.Lock()
         self._robot: object | None = None
         self._texts: dict[str, str] = {}
@@ -74,37 +64,39 @@ class Panel:
         gui = server.gui
         gui.configure_theme(control_width="large", show_logo=False, show_share_button=False, brand_color=(28, 126, 214))
         self.gui_title = gui.add_markdown(INTRO)
-        self.gui_status = gui.add_markdown("starting...")
         self.gui_frame_view = gui.add_button(
             "Frame view", icon=viser.Icon.FOCUS_CENTERED, hint="robot, target, obstacle"
         )
         self.gui_frame_view.on_click(self.on_frame_view)
         _robot_folder(self, frame)
         _task_folder(self, frame)
-        _solver_folder(self, frame)
+        solver_folder(self, frame)
         _obstacle_folder(self, frame)
         _simulation_folder(self, frame)
+        # The status line in its own panel, docked above the plots: always in view whatever is scrolled.
+        self.panel_status = gui.add_panel()
+        with self.panel_status.add_tab("Status", viser.Icon.INFO_CIRCLE):
+            self.gui_status = gui.add_markdown("starting...")
         self.panel_plots = gui.add_panel()
         self.tab_plots = self.panel_plots.add_tab("Plots: last 10 s", viser.Icon.CHART_LINE)
         self.plots = Plots(gui, self.tab_plots)
         self.panel_plots.dock_left()
         self.panel_plots.set_width(PLOTS_WIDTH)
+        self.panel_status.dock_above(self.panel_plots)
         gui.main_panel.dock_right()  # the 3D view in between, nothing floating over it
         with gui.add_folder("Export", expand_by_default=False):
-            gui.add_markdown("The last run (up to 2 min at 100 Hz, every arm): t, q, q̇, target, errors, w, speeds. SI.")
+            gui.add_markdown(
+                "One click downloads the last run (up to 2 min at 100 Hz, every arm) as a plain CSV: one header "
+                "row, units in the column names, t_s from 0, angles as simulated and wrapped."
+            )
             self.gui_export = gui.add_button("Download CSV", icon=viser.Icon.DOWNLOAD)
-            self.gui_export.on_click(self.on_export)
+            self.gui_export.on_click(self.exporter.on_click)
+        self._hints = {name: getattr(self, f"gui_{name}").hint for name in CONTROLS}
         self.refresh(frame)
 
     # ------------------------------------------------------------------ callbacks that are not commands
     def on_frame_view(self, _: Any) -> None:
         self.scene.frame_view()
-
-    def on_export(self, event: Any) -> None:
-        frame = self.last_frame
-        data = frame.history.to_csv({name: arm.label for name, arm in frame.arms.items()})
-        target = event.client if event.client is not None else self.server
-        target.send_file_download("fi-demo-run.csv", data)
 
     def on_ellipsoid(self, event: Any) -> None:
         self.scene.show_ellipsoid = bool(event.target.value)
@@ -137,18 +129,12 @@ class Panel:
         if frame.robot is not self._robot:
             self.rebuild_robot_controls(frame)
         self.bindings.sync(frame)
-        gamma = _scalar_gamma(frame)
         texts = {
             "gui_status": status_text(frame),
             "gui_rate": rate_text(frame),
             "gui_case_text": frame.case_text or "",
         }
-        labels = {
-            "gui_gamma": "Γ = matrix" if gamma is None else f"Γ = {gamma:.2g} [1/(s·m²)]",
-            "gui_dls_w0": f"DLS w0 = {frame.params.dls_w0:.2g} [{frame.w_unit}]",
-            "gui_alpha": f"αf = {frame.obstacle.alpha:.3g}",
-            "gui_play": "Pause" if frame.playing else "Play",
-        }
+        labels = {"gui_play": "Pause" if frame.playing else "Play"}
         for name, text in texts.items():
             if self._texts.get(name) != text:
                 getattr(self, name).content = text
@@ -158,9 +144,25 @@ class Panel:
                 getattr(self, name).label = label
                 self._texts[name] = label
         self.gui_case_text.visible = frame.case_text is not None
-        self.gui_dls_w0.hint = f"DLS damps when the manipulability w < w0 ({frame.w_unit}; the slider shows log10 w0)"
+        refresh_solver(self, frame)
+        self._grey_out(frame)
         self.gui_play.icon = viser.Icon.PLAYER_PAUSE if frame.playing else viser.Icon.PLAYER_PLAY
         self.plots.update(frame)
+
+    def _grey_out(self, frame: Frame) -> None:
+        """Controls the method, the ghosts and the task ignore are disabled, the reason in their tooltip."""
+        why = inapplicable(frame)
+        for name in CONTROLS:
+            control = getattr(self, name, None)
+            if isinstance(control, LogControl):
+                control.set_disabled(name in why, why.get(name))
+                continue
+            handle = getattr(self, f"gui_{name}")
+            hint = why.get(name, self._hints[name])
+            if handle.disabled != (name in why):
+                handle.disabled = name in why
+            if handle.hint != hint:
+                handle.hint = hint
 
 
 def _locked(index: int, frame: Frame) -> bool | None:
@@ -182,11 +184,6 @@ def _robot_folder(p: Panel, frame: Frame) -> None:
         bind.bind_button(p.gui_go_preset, lambda: h.preset(p.gui_preset.value))
         p.gui_reset_pose = bind.bind_button(gui.add_button("Reset pose"), h.reset_pose)
         p.folder_locks = gui.add_folder("Joint locks", expand_by_default=False)
-
-
-def _gamma_shown(frame: Frame) -> float | None:
-    gamma = _scalar_gamma(frame)
-    return None if gamma is None else exponent(gamma)
 
 
 def _robot_shown(frame: Frame) -> str:
@@ -225,58 +222,17 @@ def _task_folder(p: Panel, frame: Frame) -> None:
         )
 
 
-def _solver_folder(p: Panel, frame: Frame) -> None:
-    gui, bind = p.server.gui, p.bindings
-    prm = frame.params
-    with gui.add_folder("Solver"):
-        method = h.method_choice(prm.method, prm.law)
-        p.gui_method = bind.bind(
-            gui.add_dropdown("Method", tuple(h.METHOD_CHOICES), initial_value=method),
-            h.method,
-            lambda f: h.method_choice(f.params.method, f.params.law),
-        )
-        gamma = _scalar_gamma(frame) or 1e4
-        p.gui_gamma = gui.add_slider(
-            "Γ", *GAMMA_EXPONENT_RANGE, 0.1, exponent(gamma), marks=_marks(*GAMMA_EXPONENT_RANGE),
-            hint="FI update gain Γ, 1/(s·m²), on a log scale (the slider shows log10 Γ)",
-        )  # fmt: skip
-        bind.bind(
-            p.gui_gamma, h.gamma_exponent, lambda f: None if _scalar_gamma(f) is None else exponent(f.params.gamma)
-        )
-        p.gui_modified = bind.bind(
-            gui.add_checkbox("Modified law u = ΘΘᵀKᵀv (eq. 21)", bool(prm.modified)), h.modified,
-            lambda f: bool(f.params.modified),
-        )  # fmt: skip
-        p.gui_reset_theta = bind.bind_button(gui.add_button("Reset Θ"), h.reset_theta)
-        p.gui_dls_delta = bind.bind(
-            gui.add_slider("DLS δ [m²]", 0.0, 0.3, 0.001, float(prm.dls_delta)), h.dls_delta,
-            lambda f: f.params.dls_delta,
-        )  # fmt: skip
-        p.gui_dls_w0 = gui.add_slider(
-            "DLS w0", *W0_EXPONENT_RANGE, 0.1, exponent(prm.dls_w0), marks=_marks(*W0_EXPONENT_RANGE, every=1)
-        )
-        bind.bind(p.gui_dls_w0, h.dls_w0_exponent, lambda f: exponent(f.params.dls_w0))
-        p.gui_ghost_dls = bind.bind(
-            gui.add_checkbox("Ghost: DLS (orange)", "dls" in frame.ghosts), functools.partial(h.ghost, "dls"),
-            lambda f: "dls" in f.ghosts,
-        )  # fmt: skip
-        p.gui_ghost_pinv = bind.bind(
-            gui.add_checkbox("Ghost: pinv (red)", "pinv" in frame.ghosts), functools.partial(h.ghost, "pinv"),
-            lambda f: "pinv" in f.ghosts,
-        )  # fmt: skip
-
-
 def _obstacle_folder(p: Panel, frame: Frame) -> None:
     gui, bind = p.server.gui, p.bindings
     o = frame.obstacle
     with gui.add_folder("Obstacle", expand_by_default=False):
         p.gui_obstacle = bind.bind(gui.add_checkbox("Avoid obstacle", o.enabled), h.obstacle_enabled,
                                    lambda f: f.obstacle.enabled)  # fmt: skip
-        p.gui_alpha = gui.add_slider(
-            "αf", *ALPHA_EXPONENT_RANGE, 0.1, exponent(o.alpha), marks=_marks(*ALPHA_EXPONENT_RANGE),
-            hint="obstacle gain alpha_f of eq. (36), log scale",
+        p.alpha = LogControl(
+            gui, bind, "αf", ALPHA_EXPONENT_RANGE, float(o.alpha), h.obstacle_alpha, lambda f: float(f.obstacle.alpha),
+            "obstacle gain α_f of eq. (36): the slider is logarithmic, the box takes the value itself",
         )  # fmt: skip
-        bind.bind(p.gui_alpha, h.obstacle_alpha_exponent, lambda f: exponent(f.obstacle.alpha))
+        p.gui_alpha, p.gui_alpha_box = p.alpha.gui_slider, p.alpha.gui_box
         p.gui_radii = gui.add_vector3("Radii [m]", tuple(float(r) for r in o.radii), min=(0.005,) * 3, step=0.005)
         bind.bind(p.gui_radii, h.obstacle_radii, lambda f: tuple(float(r) for r in f.obstacle.radii))
         mode = h.label_of(h.CONTROL_POINT_CHOICES, o.control_point_mode)
@@ -294,9 +250,15 @@ def _simulation_folder(p: Panel, frame: Frame) -> None:
         bind.bind_button(p.gui_play, lambda: h.play_pause(p.last_frame.playing))
         p.gui_step = bind.bind_button(gui.add_button("Step 1 ms", icon=viser.Icon.PLAYER_TRACK_NEXT), h.step)
         p.gui_reset = bind.bind_button(
-            gui.add_button("Reset", icon=viser.Icon.REFRESH, hint="t = 0 at the default pose (or the case's start)"),
+            gui.add_button("Reset", icon=viser.Icon.REFRESH,
+                           hint="t = 0 at the default pose (or the case's start); your settings stay"),
             h.reset,
-        )
+        )  # fmt: skip
+        p.gui_restore = bind.bind_button(
+            gui.add_button("Restore defaults", icon=viser.Icon.ARROW_BACK_UP,
+                           hint="every setting back to this robot's defaults (the case's, during a case), then Reset"),
+            h.restore_defaults,
+        )  # fmt: skip
         p.gui_time_scale = bind.bind(
             gui.add_slider("Time scale", *TIME_SCALE_RANGE, 0.05, frame.time_scale), h.time_scale,
             lambda f: f.time_scale,

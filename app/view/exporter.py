@@ -1,0 +1,63 @@
+"""The Export folder's button: one click, one CSV download, for the browser that clicked.
+
+The file is sent with ``save_immediately=True`` (the browser saves it at once; viser's default shows a
+notification with a link to click first). A burst of clicks costs one file: at most one export per client
+is in flight (built and queued), a click meanwhile is dropped. The lead's websocket guard can rate-limit
+the button besides (``guard.rate_limit(panel.gui_export, ...)``).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from typing import Any
+
+from app.session.export import run_csv
+from app.session.frame import Frame
+
+
+def file_name(frame: Frame) -> str:
+    """``fi-demo-<robot>.csv`` (letters, digits, ``-`` and ``_`` only)."""
+    robot = "".join(c if c.isalnum() or c in "-_" else "_" for c in frame.robot.name)
+    return f"fi-demo-{robot}.csv"
+
+
+def frame_csv(frame: Frame) -> bytes:
+    """The CSV of a frame's history (every arm, labels of the arms shown)."""
+    labels = {name: arm.label for name, arm in frame.arms.items()}
+    return run_csv(frame.history, len(frame.robot.joint_names), labels, frame.w_unit)
+
+
+class Exporter:
+    """Sends the latest frame's run as a CSV to the client that clicked.
+
+    Args:
+        server: The viser server (the target when a click has no client, e.g. from Python).
+        latest: Returns the frame to export (the panel's latest).
+    """
+
+    def __init__(self, server: Any, latest: Callable[[], Frame]) -> None:
+        self.server = server
+        self.latest = latest
+        self.sent = 0
+        self.dropped = 0
+        """Clicks dropped because that client's previous export was still in flight."""
+        self._busy: set[int | None] = set()
+        self._lock = threading.Lock()
+
+    def on_click(self, event: Any) -> None:
+        client = getattr(event, "client", None)
+        key = None if client is None else client.client_id
+        with self._lock:
+            if key in self._busy:
+                self.dropped += 1
+                return
+            self._busy.add(key)
+        try:
+            frame = self.latest()
+            target = client if client is not None else self.server
+            target.send_file_download(file_name(frame), frame_csv(frame), save_immediately=True)
+            self.sent += 1
+        finally:
+            with self._lock:
+                self._busy.discard(key)

@@ -50,7 +50,7 @@ def main() -> int:
             c0, w0 = cpu_seconds(proc.pid), time.monotonic()
             time.sleep(args.seconds)
             shares.append(100.0 * (cpu_seconds(proc.pid) - c0) / (time.monotonic() - w0))
-        print(f"| robot | window | CPU per window, % of one core | median |\n|---|---|---|---|")
+        print("| robot | window | CPU per window, % of one core | median |\n|---|---|---|---|")
         print(f"| {args.robot} | {args.seconds:g} s | {', '.join(f'{s:.1f}' for s in shares)} | "
               f"{statistics.median(shares):.1f} % |")  # fmt: skip
     finally:

@@ -37,6 +37,7 @@ def test_ring_buffer_keeps_the_latest_rows_in_order():
 ARMS = ("main", "dls", "pinv")
 """The arms running by default: the FI main arm and the DLS and pinv ghosts (no FI ghost of an FI arm)."""
 
+
 def test_a_history_view_sees_the_rows_up_to_its_frame_only():
     history = History(("main",), n_dof=1, capacity=100)
     width = len(history.columns)

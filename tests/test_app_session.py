@@ -22,6 +22,7 @@ from app.session.session import DEFAULT_SPEED_LIMIT
 ARMS = ("main", "dls", "pinv")
 """The arms running by default: the FI main arm and the DLS and pinv ghosts (no FI ghost of an FI arm)."""
 
+
 def sim(runner, arm="main"):
     """The fi_core.Simulation of an arm (the runner's thread is stopped in these tests)."""
     return runner.session.arms.sims[arm]

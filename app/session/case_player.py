@@ -16,8 +16,11 @@ CASE_UNITS = {"case1": "m", "case2": "m", "case3": "cm", "case4": "m"}
 
 WATCH = {
     "case1": "Watch the commanded ‖q̇‖ plot: pinv's speed explodes as the wrist centre nears the singular "
-    "neighbourhood while FI's stays bounded with a small error; DLS trades error for speed. Here every arm "
-    "is capped by the joint speed limit, so pinv's error grows where the paper's uncapped pinv tracks best.",
+    "neighbourhood while FI's stays bounded with a small error; DLS trades error for speed. **Why pinv has "
+    "the largest error here** while the paper's Fig. 4 shows it with the smallest (0.04 cm): the paper's pinv "
+    "is uncapped and reaches 45 rad/s; here every arm is capped by the joint speed limit (the dashed line on "
+    "the speed plot, Simulation → Joint speed limit), so pinv is slowed down and falls behind. Raise the "
+    "limit to 50 rad/s and pinv tracks as in the paper.",
     "case2": "The circle leaves the workspace: FI stays bounded outside it and recovers on re-entry. Set Γ "
     "to 2.5e5 (the paper's 25 I) or 1e4 (I): the larger gain deviates less at the transition points.",
     "case3": "The desired pose is unreachable on the far side of the circle: with Λp = 100, Λo = 10 the "

@@ -37,7 +37,7 @@ def column_name(column: str, w_unit: str) -> str:
     if column.startswith("q") and column[1:].isdigit():
         return f"{column}_rad"
     if column == "manipulability":
-        return f"{column}_{ {'m³': 'm3', 'm²': 'm2'}.get(w_unit, w_unit)}"
+        return f"{column}_{ {'m³': 'm3', 'm²': 'm2'}.get(w_unit, w_unit) }"
     unit = UNITS.get(column)
     return f"{column}_{unit}" if unit else column
 

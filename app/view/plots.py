@@ -2,9 +2,14 @@
 
 * ||e_p|| (m) and ||e_o||: tracking errors (the orientation chart is hidden for a position-only task,
   where e_o means nothing);
-* manipulability w of the task rows (m³ for a 3-D position or pose task, m² for the planar arm);
+* manipulability w of the task rows (m³ for a 3-D position or pose task, m² for the planar arm), with DLS's
+  threshold w0 as a dashed line: DLS damps (and the status line warns) below it;
+* σ_min, the smallest singular value of the task Jacobian (what goes to 0 at a singularity). DLS's schedule
+  is on w, not on σ_min; the dashed line is w0 mapped onto σ_min with the other singular values as they are
+  (σ_min · w0 / w): the main arm's σ_min crosses it exactly when its w crosses w0;
 * ||u|| *commanded* by each law before the joint speed limit (log scale): pinv's explodes near a
-  singularity, FI's and DLS's stay bounded;
+  singularity, FI's and DLS's stay bounded; the dashed line is the joint speed limit (each joint's speed is
+  capped there, so an arm whose commanded speed is far above it moves slower than its law asks);
 * ||K Theta - I||_F of the FI estimate: how far Theta is from a right inverse (large while K is singular).
 
 The y range and ticks are computed here (:func:`linear_ticks`, :func:`log_ticks`) and sent with their
@@ -39,6 +44,8 @@ class Chart(NamedTuple):
     fi_only: bool
     idle_max: float
     """Top of the y range while every value is (near) 0."""
+    line: str | None = None
+    """Legend of a dashed threshold line (see :func:`threshold`), or None."""
 
 
 def charts(frame: Frame) -> tuple[Chart, ...]:
@@ -46,10 +53,35 @@ def charts(frame: Frame) -> tuple[Chart, ...]:
     return (
         Chart("error_position", "‖e_p‖ position error [m]", False, False, 1e-3),
         Chart("error_orientation", "‖e_o‖ orientation error (sin of half the angle)", False, False, 1e-3),
-        Chart("manipulability", f"manipulability w [{frame.w_unit}]", False, False, 1e-3),
-        Chart("speed_commanded", "commanded ‖q̇‖ before the limit [rad/s] (log)", True, False, 1.0),
+        Chart("manipulability", f"manipulability w [{frame.w_unit}]", False, False, 1e-3, "DLS w0"),
+        Chart("sigma_min", "σ_min of the task Jacobian", False, False, 1e-3, "w0 mapped to σ_min"),
+        Chart("speed_commanded", "commanded ‖q̇‖ before the limit [rad/s] (log)", True, False, 1.0, "speed limit"),
         Chart("residual", "‖K Θ − I‖ of the FI estimate", False, True, 1e-3),
     )
+
+
+def threshold(chart: Chart, frame: Frame, main: np.ndarray, column: Any) -> np.ndarray | None:
+    """The dashed line of a chart over the main arm's rows ``main`` (``column``: name -> index), or None.
+
+    w: w0; σ_min: w0 mapped onto σ_min with the other singular values as they are, σ_min · w0 / w (so that
+    σ_min crosses it when w crosses w0; where w is exactly 0, interpolated from the neighbouring rows, and 0
+    if there are none); speed: the joint speed limit.
+    """
+    n = len(main)
+    if chart.column == "manipulability":
+        return np.full(n, float(frame.params.dls_w0))
+    if chart.column == "sigma_min":
+        w, sigma = main[:, column("manipulability")], main[:, column("sigma_min")]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            line = sigma * float(frame.params.dls_w0) / w
+        ok = np.isfinite(line) & (w > 0.0) & (sigma > 0.0)
+        if not np.any(ok):
+            return np.zeros(n)
+        # Where w is exactly 0 the ratio is undefined: the line is taken from the neighbouring rows.
+        return np.interp(np.arange(n), np.flatnonzero(ok), line[ok])
+    if chart.column == "speed_commanded" and frame.params.joint_speed_limit is not None:
+        return np.full(n, float(frame.params.joint_speed_limit))
+    return None
 
 
 def tick_label(value: float) -> str:
@@ -121,6 +153,8 @@ class Plots:
                     {"label": lab if a == "main" else f"{lab} ghost", "stroke": _hex(COLORS[a]), "width": 1.5}
                     for a, lab in series_arms
                 ]
+                if chart.line is not None:
+                    series.append({"label": chart.line, "stroke": "#495057", "width": 1.0, "dash": [6, 4]})
                 self.handles[chart.column] = self._gui.add_uplot(
                     data=tuple(np.zeros(2) for _ in series),
                     series=tuple(series),
@@ -156,6 +190,9 @@ class Plots:
         for chart in charts(frame):
             col = history.column(chart.column)
             ys = [np.clip(tables[a][:, col], -DISPLAY_MAX, DISPLAY_MAX) for a in self._series[chart.column]]
+            if chart.line is not None:
+                line = threshold(chart, frame, tables["main"], history.column)
+                ys.append(np.clip(np.zeros(len(x)) if line is None else line, -DISPLAY_MAX, DISPLAY_MAX))
             if chart.log:
                 ys = [np.maximum(y, LOG_FLOOR) for y in ys]
             self._set_ticks(chart, ys)

@@ -25,7 +25,7 @@ def _save(page, path: Path) -> None:
     from PIL import Image
 
     png = page.screenshot()
-    img = Image.open(io.BytesIO(png)).convert("RGB").quantize(colors=96)
+    img = Image.open(io.BytesIO(png)).convert("RGB").quantize(colors=160)
     img.save(path, optimize=True)
     print(f"wrote {path} ({path.stat().st_size // 1024} kB)")
 

@@ -1,7 +1,10 @@
 """End to end in a real browser: Debian's Chromium, headless, driven by Playwright.
 
-The page loads, the robot is drawn in the 3D view, moving the Γ slider in the page changes Γ in the
-simulation, and screenshots are saved under the test's output folder (and ``test-output/``).
+The page loads, the robot is drawn in the 3D view, the Γ slider and the value box beside it (typed "1e5")
+change Γ in the simulation (issue 12, item 1), choosing pinv as the main method shows the FI and DLS ghosts
+and no second pinv (item 2), one click on "Download CSV" downloads a plain CSV (item 5), the status line
+stays in view at 1280 x 720 whatever the controls are scrolled to (item 6), and screenshots are saved
+under the test's output folder (and ``test-output/``).
 Chromium is required (CI installs it): a missing browser fails the test, it is never skipped.
 
 Nothing here waits a fixed time: every condition (meshes drawn, a value applied, a client gone) is polled
@@ -10,7 +13,9 @@ with a deadline, so a slow or busy machine only makes the test slower.
 
 from __future__ import annotations
 
+import csv
 import io
+import re
 from pathlib import Path
 
 import numpy as np
@@ -66,6 +71,24 @@ def running_demo():
     srv.stop()
 
 
+def labelled_input(page, label: str):
+    """The input of the control whose label is exactly ``label`` (viser puts label and input in one row)."""
+    row = page.locator("label", has_text=re.compile(f"^{re.escape(label)}$")).first.locator("xpath=../../..")
+    return row.locator("input").first
+
+
+def drag_slider_to(page, label: str, fraction: float) -> None:
+    """Drag a log slider (a one-handle multi-slider: mouse only) to ``fraction`` of its track."""
+    row = page.locator("label", has_text=re.compile(f"^{re.escape(label)}$")).first.locator("xpath=../../..")
+    track = row.locator(".multi-slider-track-container").first
+    box = track.bounding_box()
+    y = box["y"] + box["height"] / 2
+    page.mouse.move(box["x"] + 2, y)
+    page.mouse.down()
+    page.mouse.move(box["x"] + fraction * box["width"], y, steps=5)
+    page.mouse.up()
+
+
 def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running_demo, tmp_path):
     if not CHROMIUM.exists():
         pytest.fail(f"{CHROMIUM} is missing: install Debian's chromium (apt-get install chromium) to run this test")
@@ -76,7 +99,7 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         try:
-            page = browser.new_page(viewport={"width": 1100, "height": 700})
+            page = browser.new_page(viewport={"width": 1280, "height": 720}, accept_downloads=True)
             page.goto(url)
             page.get_by_text("Filtered Inverse kinematics").first.wait_for(timeout=60_000)
             assert wait_until(lambda: len(demo.server.get_clients()) == 1, 20)
@@ -103,22 +126,54 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             (tmp_path / "demo.png").write_bytes(with_robot)
             (OUTPUT / "browser_demo.png").write_bytes(with_robot)
 
-            # Move the Γ slider (log10 Γ) with the keyboard, as a user would: End = its maximum, 10^10.
+            # Item 1: Γ's box shows and takes the value itself; the slider beside it is logarithmic.
             assert demo.runner.frame.params.gamma == pytest.approx(1e4)
-            gamma = page.locator('[role="slider"][aria-valuemax="10"]')
-            assert gamma.count() == 1 and gamma.get_attribute("aria-valuenow") == "4"
-            gamma.focus()
-            page.keyboard.press("End")
+            box = labelled_input(page, "Γ =")
+            assert box.input_value() == "1e4"
+            box.fill("")
+            box.press_sequentially("1e5")  # key by key, as a user types ("1e" on the way sends nothing)
+            assert wait_until(lambda: demo.runner.frame.params.gamma == pytest.approx(1e5), 20), (
+                demo.runner.frame.params.gamma
+            )
+            assert box.input_value() == "1e5"
+            drag_slider_to(page, "Γ [1/(s·m²)]", 1.0)  # the slider's right end: 10^10
             assert wait_until(lambda: demo.runner.frame.params.gamma == pytest.approx(1e10), 20), (
                 demo.runner.frame.params.gamma
             )
-            page.get_by_text("Γ = 1e+10").first.wait_for(timeout=20_000)
+            assert wait_until(lambda: box.input_value() == "1e10", 20), box.input_value()
             with demo.runner.lock:  # the simulation thread is running: read its arms under its lock
-                for arm in ("main", "dls", "pinv"):
+                for arm in ("main", "fi", "dls", "pinv"):
                     assert demo.runner.session.arms.sims[arm].params.gamma == pytest.approx(1e10)
             after = page.screenshot()
             (tmp_path / "after_gamma.png").write_bytes(after)
             (OUTPUT / "browser_after_gamma.png").write_bytes(after)
+
+            # Item 2: pinv as the main method: the FI and DLS ghosts are drawn, never a second pinv.
+            labelled_input(page, "Method").click()
+            page.get_by_role("option", name="pinv", exact=True).click()
+            assert wait_until(lambda: demo.runner.frame.params.method == "pinv", 20)
+            assert wait_until(lambda: demo.runner.frame.ghosts == ("fi", "dls"), 20)
+            page.get_by_text("FI composite (eq. 18) ghost").first.wait_for(timeout=20_000)  # the plots' legends
+            assert page.get_by_text("pinv ghost").count() == 0
+            assert demo.scene.robots["fi"].root.visible and not demo.scene.robots["pinv"].root.visible
+
+            # Item 6: the status line stays in view at 1280 x 720 with the controls scrolled to the bottom.
+            page.get_by_text("Export", exact=True).first.click()  # open the folder
+            download_button = page.get_by_role("button", name="Download CSV")
+            download_button.scroll_into_view_if_needed()
+            status = page.get_by_text(re.compile(r"pinv\s+on ur5 · t = ")).first
+            status.wait_for(timeout=20_000)
+            where = status.bounding_box()
+            assert where is not None and 0 <= where["y"] and where["y"] + where["height"] <= 720, where
+
+            # Item 5: one click downloads a plain CSV (one header row, time from 0).
+            with page.expect_download(timeout=30_000) as download:
+                download_button.click()
+            text = Path(download.value.path()).read_text()
+            rows = list(csv.reader(io.StringIO(text)))
+            assert rows[0][:4] == ["arm", "method", "t_s", "session_t_s"] and len(rows) > 10
+            assert float(rows[1][2]) == 0.0 and all(len(r) == len(rows[0]) for r in rows)
+            assert download.value.suggested_filename == "fi-demo-ur5.csv"
 
             # A second browser joins and leaves: same shared state, nothing changes for the simulation.
             t_before = demo.runner.frame.t
@@ -129,6 +184,8 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             assert wait_until(lambda: len(demo.server.get_clients()) == 1, 20)
             assert demo.runner.frame.t > t_before and demo.runner.frame.playing
             assert demo.runner.frame.params.gamma == pytest.approx(1e10)
+            page.close()  # nobody watching: the demo idles (item 8)
+            assert wait_until(lambda: not demo.watched, 20)
         finally:
             browser.close()
     assert demo.runner.frame.error is None

@@ -80,7 +80,8 @@ class LogControl:
         marks = tuple((float(e), f"1e{e}") for e in range(int(low), int(high) + 1, 2 if high - low > 6 else 1))
         start = min(max(exponent(value), low), high)
         self.gui_slider = gui.add_multi_slider(label, low, high, 0.05, (start,), marks=marks, hint=hint)
-        self.gui_box = gui.add_text(f"{label.split(' ')[0]} =", format_value(value), hint=hint + " (type 1e4, 0.5 ...)")
+        name = label.split(" [")[0].removeprefix("DLS ")  # "DLS w0 [m³]" -> "w0"
+        self.gui_box = gui.add_text(f"{name} =", format_value(value), hint=hint + " (type 1e4, 0.5 ...)")
 
         def slider_shown(frame: Frame) -> tuple[float] | None:
             v = shown(frame)

@@ -35,6 +35,8 @@ ALPHA_EXPONENT_RANGE = (-2.0, 4.0)
 LAMBDA_RANGE = (0.5, 200.0)
 PLOTS_WIDTH = 360
 """Width of the plots panel docked on the left, px."""
+STATUS_SIZE = (500, 150)
+"""Width and height of the status panel floating at the bottom left of the 3D view, px."""
 INTRO = (
     "**fi-demo: Filtered Inverse kinematics.** Drag the **yellow ball** (the target, at the centre of the "
     "arrows and rings: drag an arrow or a plane to move it, a ring to turn it), or pick a trajectory in Task, "
@@ -73,7 +75,8 @@ class Panel:
         solver_folder(self, frame)
         _obstacle_folder(self, frame)
         _simulation_folder(self, frame)
-        # The status line in its own panel, docked above the plots: always in view whatever is scrolled.
+        # The status line in its own small panel floating at the bottom of the 3D view: always in view,
+        # whatever the controls or the plots are scrolled to (a docked split would take half a column).
         self.panel_status = gui.add_panel()
         with self.panel_status.add_tab("Status", viser.Icon.INFO_CIRCLE):
             self.gui_status = gui.add_markdown("starting...")
@@ -82,8 +85,8 @@ class Panel:
         self.plots = Plots(gui, self.tab_plots)
         self.panel_plots.dock_left()
         self.panel_plots.set_width(PLOTS_WIDTH)
-        self.panel_status.dock_above(self.panel_plots)
-        gui.main_panel.dock_right()  # the 3D view in between, nothing floating over it
+        gui.main_panel.dock_right()  # the 3D view in between, only the status line floating over its bottom
+        self.panel_status.float(x=8, y=-8, width=STATUS_SIZE[0], height=STATUS_SIZE[1])
         with gui.add_folder("Export", expand_by_default=False):
             gui.add_markdown(
                 "One click downloads the last run (up to 2 min at 100 Hz, every arm) as a plain CSV: one header "

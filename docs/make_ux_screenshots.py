@@ -84,6 +84,9 @@ def main() -> int:
             _show(page, "Solver")
             _settle(demo, 1.0)
             _save(page, out / f"ux_2_{args.tag}.png")
+            # 3: no FI and no DLS arm left (ghosts off), position only: what does not apply is greyed out.
+            run(cmd.SetGhost("fi", False))  # refused (with a notice) by builds without an FI ghost
+            run(cmd.SetGhost("dls", False))
             run(cmd.UpdateParams.of(task="position"))
             _settle(demo, 1.5)
             _show(page, "Solver")

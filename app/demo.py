@@ -21,6 +21,7 @@ from collections.abc import Mapping
 
 import viser
 
+from app.guard import Guard
 from app.session.commands import SetIdle
 from app.session.runner import Runner
 from app.view.panel import Panel
@@ -34,6 +35,10 @@ SLOW_RENDER_HZ = 20.0
 PANEL_HZ = 4.0
 IDLE_PERIOD = 0.5
 """Seconds between two looks of the render thread while nobody is connected."""
+ROBOT_SWITCHES_PER_S = 0.5
+"""Sustained robot switches per browser and second (after a burst of 3): each one loads a model."""
+EXPORTS_PER_S = 0.2
+"""Sustained CSV exports per browser and second (after a burst of 2): each one serialises the whole run."""
 
 
 class Demo:
@@ -45,6 +50,8 @@ class Demo:
         robot_choices: Robot dropdown label -> (name or URDF path, ee_link or None), the robots known at
             start-up (default: the runner's).
         pause_unwatched: Idle (no stepping, no drawing) while no browser is connected.
+        guard: The server's websocket guard (:func:`app.guard.install_guard`), if any: it rate-limits, per
+            browser, the controls that start heavy work (robot switches, CSV exports).
     """
 
     def __init__(
@@ -53,8 +60,10 @@ class Demo:
         runner: Runner,
         robot_choices: Mapping[str, tuple[str, str | None]] | None = None,
         pause_unwatched: bool = True,
+        guard: Guard | None = None,
     ) -> None:
         self.server = server
+        self.guard = guard
         self.runner = runner
         self.pause_unwatched = bool(pause_unwatched)
         self._clients_lock = threading.Lock()
@@ -65,6 +74,11 @@ class Demo:
         self.scene = Scene(server, runner.submit)
         self.scene.render(frame)
         self.gui = Panel(server, runner.submit, self.scene, frame)
+        if guard is not None:
+            # A robot switch loads a URDF and its meshes; an export writes the whole run: a client flooding
+            # either would slow everyone (issue 13, item 5). A person never clicks these faster.
+            guard.rate_limit(self.gui.gui_robot, per_second=ROBOT_SWITCHES_PER_S, burst=3)
+            guard.rate_limit(self.gui.gui_export, per_second=EXPORTS_PER_S, burst=2)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._last_seq = frame.seq

@@ -256,7 +256,7 @@ class Simulation:
         if type(dt) is not float or not (0.0 < dt <= 1.0):  # also catches NaN; full checks off the fast path
             dt = check_scalar("dt", dt, low=0.0, high=1.0, low_inclusive=False)
         prm = self._params
-        ref = (self._reference or self.reference).sample(self._t)
+        ref = (self.reference if self._reference is None else self._reference).sample(self._t)
         q = self._q
         active = self._active
         p, R_ee, J, state = self._kinematics(q)  # J (..., 6, n)
@@ -339,8 +339,8 @@ class Simulation:
             return control.pinv_control(K_aug, v_aug), None
         if method == "dls":
             # The damping schedule reads w of the task rows K, not of K_+ (7 x 6 for pose + obstacle on a
-            # 6-DoF arm, whose w is always 0).
-            w = control.manipulability(K)
+            # 6-DoF arm, whose w is always 0); without an obstacle K_+ is K and dls_control computes it.
+            w = None if K_aug is K else control.manipulability(K)
             return control.dls_control(K_aug, v_aug, prm.dls_delta, prm.dls_w0, w), None
         return control.transpose_control(K_aug, v_aug, prm.transpose_alpha), None
 

@@ -2,8 +2,8 @@
 
 The file is sent with ``save_immediately=True`` (the browser saves it at once; viser's default shows a
 notification with a link to click first). A burst of clicks costs one file: at most one export per client
-is in flight (built and queued), a click meanwhile is dropped. The lead's websocket guard can rate-limit
-the button besides (``guard.rate_limit(panel.gui_export, ...)``).
+is in flight (built and queued), a click meanwhile is dropped. Besides, the websocket guard rate-limits
+the button per browser (``app.demo.Demo`` wires ``guard.rate_limit(panel.gui_export, ...)``).
 """
 
 from __future__ import annotations

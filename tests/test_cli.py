@@ -89,7 +89,7 @@ HOST_OPTIONS = ["--robot", "planar_3r", "--ghosts", "none"]
         # 13.7: an empty robot used to start the UR5
         (["--robot", ""], r"unknown robot '': expected one of the bundled robots zebra_zero, planar_3r, ur5"),
         (["--urdf", ""], r"--urdf '' is empty: expected the path of a \.urdf file"),
-        (["--ghosts", ""], r"invalid --ghosts '': expected 'none' or a comma list of dls, pinv"),
+        (["--ghosts", ""], r"invalid --ghosts '': expected 'none' or a comma list of fi, dls, pinv"),
         # --allow-origin
         (["--allow-origin", "192.168.1.5:8080"], r"invalid origin '192\.168\.1\.5:8080'"),
         (["--allow-origin", "ftp://example.org"], r"scheme 'ftp' is not http or https"),

@@ -14,7 +14,6 @@ import robots
 from app.demo import Demo
 from app.paper import cases
 from app.session import commands as cmd
-from app.session.arms import ARMS
 from app.session.joint_limits import MARGIN, JointLimitSettings, limits_of
 from app.session.runner import Runner
 from app.view.joint_limit_controls import signed_ticks
@@ -34,13 +33,13 @@ def test_the_mode_is_off_by_default_and_the_frame_shows_each_arms_margin(runner,
     frame = runner.frame
     assert not frame.joint_limits.enabled and frame.params.joint_limits is None
     # UR5 home: the elbow at pi/2 is the joint nearest a limit (pi); the others have +-2 pi.
-    for name in ARMS:
+    for name in runner.session.arms.running:  # main and the ghosts shown
         assert frame.joint_limits.margins[name] == pytest.approx(np.pi / 2)
 
 
 def test_turning_the_mode_on_and_off_changes_every_arm(runner, ur5):
     frame = apply(runner, cmd.SetJointLimits(enabled=True, gain=2.0))
-    for name in ARMS:
+    for name in runner.session.arms.sims:
         prm = runner.session.arms.sims[name].params
         assert prm.joint_limits is not None and prm.joint_limits.n == 6 and prm.joint_limits.gain == 2.0
         assert not prm.joint_limit_clamp
@@ -48,7 +47,8 @@ def test_turning_the_mode_on_and_off_changes_every_arm(runner, ur5):
     assert frame.joint_limits.enabled and frame.joint_limits.gain == 2.0
     np.testing.assert_array_equal(frame.params.joint_limits.upper, ur5.chain.upper)
     frame = apply(runner, cmd.SetJointLimits(clamp=True))
-    assert all(runner.session.arms.sims[n].params.joint_limit_clamp for n in ARMS) and frame.joint_limits.clamp
+    assert all(sim.params.joint_limit_clamp for sim in runner.session.arms.sims.values())
+    assert frame.joint_limits.clamp
     frame = apply(runner, cmd.SetJointLimits(enabled=False))
     assert frame.params.joint_limits is None and not frame.params.joint_limit_clamp
     assert frame.joint_limits.clamp  # remembered for the next time the mode is on
@@ -149,7 +149,8 @@ def test_the_folder_and_the_chart_on_a_headless_server(ur5):
         demo.render_once()
         assert controls.gui_clamp.disabled and not controls.gui_enabled.value
         data = controls.gui_plot.data
-        assert len(data) == 2 + len(ARMS) and len(data[0]) > 2  # t, the 0 line, one series per arm
+        # t, the 0 line, one series per running arm
+        assert len(data) == 2 + len(runner.session.arms.running) and len(data[0]) > 2
         np.testing.assert_allclose(data[2], np.pi / 2, atol=0.05)  # the UR5's elbow, pi/2 from its limit
         assert 0.0 in controls.gui_plot.axes[1]["splits"]
         controls.gui_enabled.value = True

@@ -99,7 +99,7 @@ title = "A"
         ('method = "magic"', r"method = 'magic' is not one of fi, dls, pinv, transpose"),
         ('task = "twist"', r"task = 'twist' is not one of position, pose"),
         ('method = "dls"\nghosts = ["dls"]', r"include the main method 'dls'"),
-        ('ghosts = ["fi"]', r"ghosts = \['fi'\] must be a list of 'dls', 'pinv'"),
+        ('ghosts = ["fi"]', r"include the main method 'fi'"),
         ('ghosts = ["ghost"]', r"ghosts = \['ghost'\] must be a list of"),
         ('plots = ["error", "error"]', r"lists a name twice"),
         ('filter_view = "yes"', r"filter_view must be true or false"),

@@ -27,7 +27,7 @@ LESSONS_FILE = Path(__file__).with_name("lessons.toml")
 """The bundled lessons."""
 
 METHODS = ("fi", "dls", "pinv", "transpose")
-GHOSTS = ("dls", "pinv")
+GHOSTS = ("fi", "dls", "pinv")
 """The comparison arms the demo has (``app.session.arms.GHOST_METHODS``)."""
 TASKS = ("position", "pose")
 PLOTS = ("error", "orientation", "speed", "manipulability", "sigma")

@@ -124,6 +124,9 @@ class Frame:
     w_unit: str
     """Unit of the manipulability w and of DLS w0 for the current task ("m³", "m²")."""
     ghosts: tuple[str, ...]
+    """The ghosts shown (enabled, and not of the main arm's own method)."""
+    ghost_choices: tuple[str, ...]
+    """The ghosts enabled in the panel, shown or not."""
     playing: bool
     error: str | None
     """Why the run paused (a failed step), or None."""
@@ -243,6 +246,7 @@ class FrameBuilder:
             joint_limits=JointLimitFrame.of(s.joint_limits, robot.chain, {n: a.q for n, a in arms.items()}),
             w_unit=w_unit(s.params),
             ghosts=s.arms.ghosts,
+            ghost_choices=s.arms.enabled_ghosts,
             playing=s.playing,
             error=s.error,
             notice=s.notice,

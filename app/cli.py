@@ -6,7 +6,14 @@
 
 from __future__ import annotations
 
+import os
 import sys
+
+# Before NumPy loads: every product here is tiny (6 x 6, or stacks of them in a sweep), and extra BLAS threads
+# only spin on a small machine (a 144-robot gain-map batch steps ~30 % faster with one). The sweep's worker
+# processes inherit the setting. A value the user set is kept.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -438,8 +438,9 @@ What the peers do that we do not:
   maximisation (`kq`, `km`).
 - Pinocchio and MuJoCo are full rigid-body libraries: trees, floating bases, dynamics (RNEA, ABA, CRBA)
   and their derivatives, collision geometry; MuJoCo simulates contact physics.
-- fi-demo controls one point of a serial chain; it enforces no joint position limits (only a uniform
-  joint speed cap), and its batch runs many robots of one chain under one reference."""
+- fi-demo controls one point of a serial chain; joint position limits are opt-in and soft (one more
+  augmented row, eqs. 23-25, plus an optional clamp), not QP inequalities; its batch runs many robots of one
+  chain under one reference."""
 
 
 def main(argv: list[str] | None = None) -> int:

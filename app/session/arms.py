@@ -14,11 +14,10 @@ seen ``time_offset`` seconds later so that every arm chases the same target at t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 import fi_core as fc
+from app.session.targets import TimeShifted
 
 GHOST_METHODS = ("fi", "dls", "pinv")
 """Methods that can drive a ghost arm (``SimulationParams.method``)."""
@@ -36,17 +35,6 @@ def method_label(params: fc.SimulationParams) -> str:
 
 class ArmStepError(fc.FiError, RuntimeError):
     """A step of one arm failed; the message names the arm, its method and the time."""
-
-
-@dataclass(frozen=True)
-class _Shifted:
-    """A reference seen ``offset`` seconds later: ``sample(t) = inner.sample(t + offset)``."""
-
-    inner: fc.Reference
-    offset: float
-
-    def sample(self, t: float) -> fc.ReferenceSample:
-        return self.inner.sample(t + self.offset)
 
 
 class ArmSet:
@@ -117,7 +105,7 @@ class ArmSet:
         self._reference = reference
         for name, sim in self.sims.items():
             offset = self.offsets[name]
-            sim.set_reference(reference if offset == 0.0 else _Shifted(reference, offset))
+            sim.set_reference(reference if offset == 0.0 else TimeShifted(reference, offset))
 
     def step(self, dt: float) -> dict[str, fc.Snapshot]:
         """One step of every running arm.

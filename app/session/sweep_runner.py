@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import fi_core as fc
+from app.session.targets import TimeShifted
 from app.session.units import METRES
 from app.sweep import grid as grid_mod
 from app.sweep.engine import SweepResult
@@ -32,17 +33,6 @@ STATES = ("idle", "running", "done", "cancelled", "failed")
 
 class SweepBusyError(fc.FiError, RuntimeError):
     """A sweep was asked for while one is running (one at a time)."""
-
-
-@dataclass(frozen=True)
-class TimeShifted:
-    """A reference seen from ``offset`` seconds on: ``sample(t) = inner.sample(t + offset)`` (it pickles)."""
-
-    inner: fc.Reference
-    offset: float
-
-    def sample(self, t: float) -> fc.ReferenceSample:
-        return self.inner.sample(t + self.offset)
 
 
 @dataclass(frozen=True)

@@ -162,3 +162,14 @@ class Retimed:
         s = self.inner.sample(self.phase(t))
         k = self.speed if moving else 0.0
         return fc.ReferenceSample(s.position, k * s.velocity, s.quat, k * s.omega)
+
+
+@dataclass(frozen=True)
+class TimeShifted:
+    """A reference seen from ``offset`` seconds on: ``sample(t) = inner.sample(t + offset)`` (it pickles)."""
+
+    inner: fc.Reference
+    offset: float
+
+    def sample(self, t: float) -> fc.ReferenceSample:
+        return self.inner.sample(t + self.offset)

@@ -231,7 +231,8 @@ def compute_filter_analysis(
     arrow_scale: float = 1.0,
     rcond: float = 1e-15,
 ) -> FilterAnalysis:
-    """Analyse what the FI, DLS and pinv invert along each singular direction of K (module docstring).
+    """Analyse what the FI, DLS and pinv invert along each singular direction of K (module docstring);
+    returns a :class:`FilterAnalysis`.
 
     Args:
         K: (..., m_e, n) the matrix the solver inverts: K₊ = [K; K_f; …] with objective rows last, over the
@@ -248,9 +249,6 @@ def compute_filter_analysis(
             the first ``min(3, task_rows)`` of x, y, z.
         arrow_scale: Arrow length per unit of σ_min, m per (m/rad), > 0.
         rcond: Relative cut-off below which pinv drops a direction (as :func:`fi_core.pinv_control`).
-
-    Returns:
-        The :class:`FilterAnalysis`.
 
     Raises:
         ShapeError: K not (..., m, n) with m, n ≥ 1, or theta not (..., n, m) with compatible batch axes.

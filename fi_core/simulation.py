@@ -280,19 +280,11 @@ class Simulation:
         K, v = task_mod.compute_task(
             prm.task, prm.position_axes, J, e_p, e_o, ref.velocity, ref.omega, self._gains
         )  # eqs. (11), (35)
-        f = self._zero_f
+        f = f_limits = self._zero_f
         K_aug, v_aug = K, v
-        if prm.obstacle is not None:
-            cp = self.control_points
-            pc, Jc = self.chain.point_jacobians(state, cp.links, cp.points)
-            f, K_f = obstacle_mod.objective(prm.obstacle, pc, Jc[..., :3, :].take(active, axis=-1))
-            K_aug = np.concatenate((K, K_f[..., None, :]), axis=-2)  # eq. (23)
-            v_aug = np.concatenate((v, -f[..., None]), axis=-1)  # eq. (25)
-        f_limits = self._zero_f
-        if prm.joint_limits is not None:  # the limit row, after the obstacle's (fi_core.joint_limits)
-            f_limits, K_l = limits_mod.objective_unchecked(prm.joint_limits, q, active)
-            K_aug = np.concatenate((K_aug, K_l[..., None, :]), axis=-2)  # eq. (23)
-            v_aug = np.concatenate((v_aug, -f_limits[..., None]), axis=-1)  # eq. (25)
+        if prm.obstacle is not None or prm.joint_limits is not None:
+            cp = self.control_points if prm.obstacle is not None else None
+            K_aug, v_aug, f, f_limits = _augment(prm, self.chain, cp, state, q, active, K, v, self._zero_f)
         u, theta_new = self._control(K, K_aug, v_aug, dt)
         u_command = u
         if prm.joint_speed_limit is not None and len(active):
@@ -390,3 +382,20 @@ class _GeneralKinematics:
         state = self.chain.forward(q)
         p, R, J_lin, J_ang = self.chain.point_kinematics(state, self.link, self.point)
         return p, R, np.concatenate((J_lin, J_ang), axis=-2), state
+
+
+def _augment(prm, chain, cp, state, q, active, K, v, zero_f):
+    """K₊ and v₊ with the secondary objectives' rows after the task rows (eqs. 23, 25): the obstacle's
+    (eqs. 36-37), then the joint limits' (``fi_core.joint_limits``); also f and f_limits ((...) each)."""
+    f = f_limits = zero_f
+    K_aug, v_aug = K, v
+    if prm.obstacle is not None:
+        pc, Jc = chain.point_jacobians(state, cp.links, cp.points)
+        f, K_f = obstacle_mod.objective(prm.obstacle, pc, Jc[..., :3, :].take(active, axis=-1))
+        K_aug = np.concatenate((K_aug, K_f[..., None, :]), axis=-2)  # eq. (23)
+        v_aug = np.concatenate((v_aug, -f[..., None]), axis=-1)  # eq. (25)
+    if prm.joint_limits is not None:
+        f_limits, K_l = limits_mod.objective_unchecked(prm.joint_limits, q, active)
+        K_aug = np.concatenate((K_aug, K_l[..., None, :]), axis=-2)  # eq. (23)
+        v_aug = np.concatenate((v_aug, -f_limits[..., None]), axis=-1)  # eq. (25)
+    return K_aug, v_aug, f, f_limits

@@ -16,6 +16,7 @@ from app.session.joint_limits import GAIN_RANGE, min_margin
 from app.view import handlers as h
 from app.view.plots import POINTS, WINDOW_SECONDS, tick_label
 from app.view.scene import COLORS
+from app.view.uplot_chart import add_chart
 
 GAIN_EXPONENT_RANGE = (math.log10(GAIN_RANGE[0]), math.log10(GAIN_RANGE[1]))
 TITLE = "smallest joint-limit margin [rad] (< 0: past a limit)"
@@ -66,6 +67,7 @@ class JointLimitControls:
                 hint="gain α_l of the limit objective f_l, log scale (the slider shows log10 α_l)",
             )  # fmt: skip
             bind.bind(self.gui_gain, h.joint_limits_gain_exponent, _gain_exponent)
+        self._series: tuple[dict, ...] = ()
         self.gui_plot: Any = None
         self._key: tuple | None = None
         self._ticks: tuple | None = None
@@ -85,20 +87,17 @@ class JointLimitControls:
         arms = tuple((name, arm.label) for name, arm in frame.arms.items())
         key = (arms, frame.robot.version)
         if key != self._key:
-            if self.gui_plot is not None:
-                self.gui_plot.remove()
             series = [{"label": "t [s]"}, {"label": "limit", "stroke": "#888888", "width": 1, "dash": [4, 4]}]
             series += [
                 {"label": lab if a == "main" else f"{lab} ghost", "stroke": "#{:02x}{:02x}{:02x}".format(*COLORS[a]),
                  "width": 1.5}
                 for a, lab in arms
             ]  # fmt: skip
-            with self._tab:
-                self.gui_plot = self._gui.add_uplot(
-                    data=tuple(np.zeros(2) for _ in series), series=tuple(series), title=TITLE,
-                    scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
-                    legend={"show": True, "live": False}, aspect=2.0,
-                )  # fmt: skip
+            self._series = tuple(series)
+            self.gui_plot = add_chart(
+                self._gui, self._tab, self.gui_plot, data=tuple(np.zeros(2) for _ in series), series=self._series,
+                title=TITLE, y_scale={"auto": True},
+            )  # fmt: skip
             self._key, self._ticks = key, None
         finite = bool(np.any(np.isfinite(lim.lower)) or np.any(np.isfinite(lim.upper)))
         self.gui_plot.visible = finite  # a robot without finite limits has nothing to show
@@ -115,9 +114,15 @@ class JointLimitControls:
         ys = [np.clip(min_margin(lim.lower, lim.upper, tables[a][:, q_cols]), -1e3, 1e3) for a, _ in arms]
         values = np.concatenate(ys)
         ticks = signed_ticks(float(values.min()), float(values.max()))
-        if ticks != self._ticks:
-            self._ticks = ticks
-            (lo, hi), splits, labels = ticks
-            self.gui_plot.scales = {"x": {"time": False, "auto": True}, "y": {"auto": False, "range": [lo, hi]}}
-            self.gui_plot.axes = ({}, {"splits": list(splits), "values": list(labels), "size": 56})
-        self.gui_plot.data = (x, np.zeros_like(x), *ys)
+        data = (x, np.zeros_like(x), *ys)
+        if ticks == self._ticks:
+            self.gui_plot.data = data
+            return
+        # New y ticks: a new chart in this one's place (viser's client would freeze its x window otherwise).
+        self._ticks = ticks
+        (lo, hi), splits, labels = ticks
+        self.gui_plot = add_chart(
+            self._gui, self._tab, self.gui_plot, data=data, series=self._series, title=TITLE,
+            y_scale={"auto": False, "range": [lo, hi]},
+            axes=({}, {"splits": list(splits), "values": list(labels), "size": 56}),
+        )  # fmt: skip

@@ -27,6 +27,7 @@ import viser
 
 from app.session.frame import Frame
 from app.view.scene import COLORS
+from app.view.uplot_chart import add_chart
 
 WINDOW_SECONDS = 10.0
 POINTS = 400
@@ -155,6 +156,8 @@ class Plots:
         self._series: dict[str, tuple[str, ...]] = {}
         self._key: tuple | None = None
         self._ticks: dict[str, tuple] = {}
+        self._specs: dict[str, tuple[tuple[dict, ...], str]] = {}
+        """column -> (series, title) of its chart, to add it again with new y ticks."""
         self._sent: tuple[int, float] | None = None
         """(rows, newest t) of the data last sent."""
 
@@ -162,25 +165,21 @@ class Plots:
         """(Re)create the charts for these (arm, label) series and titles; uPlot's series are fixed at creation."""
         for handle in self.handles.values():
             handle.remove()
-        self.handles, self._ticks = {}, {}
-        with self._folder:
-            for chart in charts(frame):
-                series_arms = [(a, lab) for a, lab in arms if not chart.fi_only or lab.startswith("FI")] or [arms[0]]
-                series = [{"label": "t [s]"}] + [
-                    {"label": lab if a == "main" else f"{lab} ghost", "stroke": _hex(COLORS[a]), "width": 1.5}
-                    for a, lab in series_arms
-                ]
-                if chart.line is not None:
-                    series.append({"label": chart.line, "stroke": "#495057", "width": 1.0, "dash": [6, 4]})
-                self.handles[chart.column] = self._gui.add_uplot(
-                    data=tuple(np.zeros(2) for _ in series),
-                    series=tuple(series),
-                    title=chart.title,
-                    scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
-                    legend={"show": True, "live": False},
-                    aspect=2.0,
-                )
-                self._series[chart.column] = tuple(a for a, _ in series_arms)
+        self.handles, self._ticks, self._specs = {}, {}, {}
+        for chart in charts(frame):
+            series_arms = [(a, lab) for a, lab in arms if not chart.fi_only or lab.startswith("FI")] or [arms[0]]
+            series = [{"label": "t [s]"}] + [
+                {"label": lab if a == "main" else f"{lab} ghost", "stroke": _hex(COLORS[a]), "width": 1.5}
+                for a, lab in series_arms
+            ]
+            if chart.line is not None:
+                series.append({"label": chart.line, "stroke": "#495057", "width": 1.0, "dash": [6, 4]})
+            self._specs[chart.column] = (tuple(series), chart.title)
+            self.handles[chart.column] = add_chart(
+                self._gui, self._folder, None, data=tuple(np.zeros(2) for _ in series), series=tuple(series),
+                title=chart.title, y_scale={"auto": True},
+            )  # fmt: skip
+            self._series[chart.column] = tuple(a for a, _ in series_arms)
         self._sent = None
 
     def update(self, frame: Frame) -> None:
@@ -213,22 +212,25 @@ class Plots:
                 ys.append(np.clip(np.zeros(len(x)) if line is None else line, -DISPLAY_MAX, DISPLAY_MAX))
             if chart.log:
                 ys = [np.maximum(y, LOG_FLOOR) for y in ys]
-            self._set_ticks(chart, ys)
-            self.handles[chart.column].data = (x, *ys)
+            self._draw(chart, frame, (x, *ys))
 
-    def _set_ticks(self, chart: Chart, ys: list[np.ndarray]) -> None:
-        values = np.concatenate(ys)
+    def _draw(self, chart: Chart, frame: Frame, data: tuple[np.ndarray, ...]) -> None:
+        """Send a chart's data; with new y ticks, a new chart in its place (see :mod:`app.view.uplot_chart`)."""
+        values = np.concatenate(data[1:])
         if chart.log:
             ticks = log_ticks(float(values.min()), float(values.max()))
         else:
             ticks = linear_ticks(float(np.max(np.abs(values))), chart.idle_max)
         if ticks == self._ticks.get(chart.column):
-            return  # unchanged: uPlot would rebuild the chart for nothing
+            self.handles[chart.column].data = data
+            return
         self._ticks[chart.column] = ticks
         (lo, hi), splits, labels = ticks
-        handle = self.handles[chart.column]
         y: dict[str, Any] = {"auto": False, "range": [lo, hi]}
         if chart.log:
             y["distr"] = 3
-        handle.scales = {"x": {"time": False, "auto": True}, "y": y}
-        handle.axes = ({}, {"splits": list(splits), "values": list(labels), "size": 56})
+        series, title = self._specs[chart.column]
+        self.handles[chart.column] = add_chart(
+            self._gui, self._folder, self.handles[chart.column], data=data, series=series, title=title, y_scale=y,
+            axes=({}, {"splits": list(splits), "values": list(labels), "size": 56}), visible=shown(chart, frame),
+        )  # fmt: skip

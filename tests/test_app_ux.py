@@ -97,6 +97,18 @@ def test_partial_or_invalid_text_sends_nothing_and_snaps_back_after_typing(demo)
     assert demo.gui.gui_gamma_box.value == "1e4"  # then it shows the value in force
 
 
+def test_a_cleared_box_is_not_rewritten_between_slow_keystrokes(demo):
+    # A loaded browser may take seconds between keys: "" then "1", "1e", "1e5" must give 1e5, never "1e4e5".
+    for text in ("", "1", "1e", "1e5"):
+        demo.gui.gui_gamma_box.value = text
+        demo.runner.process_pending()
+        demo.gui.bindings.clock.now += 3.0
+        demo.render_once()
+        assert demo.gui.gui_gamma_box.value == text
+    settle(demo)
+    assert params(demo).gamma == 1e5
+
+
 def test_a_value_the_session_refuses_is_shown_as_refused_and_the_box_snaps_back(demo):
     demo.gui.gui_gamma_box.value = "1e300"  # pasted (typed, "1e3" on the way would be applied first)
     demo.gui.bindings.clock.now += 10.0

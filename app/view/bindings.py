@@ -28,6 +28,10 @@ from typing import Any
 
 from app.session.frame import Frame
 
+PARTIAL_INPUT_GRACE = 8.0
+"""Seconds after the last keystroke before a box holding no number yet ("", "1e") shows the value in force
+again (a slow or loaded browser may take seconds between keystrokes)."""
+
 logger = logging.getLogger(__name__)
 
 
@@ -142,9 +146,12 @@ class Bindings:
             if wanted is None:
                 continue
             if binding.parse is not None and binding.format is not None:
-                if self.clock() - binding.edited < binding.grace:
-                    continue  # being typed in
                 typed = binding.parse(binding.handle.value)
+                # A box that holds no number yet ("", "1e") is mid-edit: rewriting it would splice the value
+                # in force into the user's keystrokes ("1e4" + "e5"), so it waits longer than a typed number.
+                grace = binding.grace if typed is not None else max(binding.grace, PARTIAL_INPUT_GRACE)
+                if self.clock() - binding.edited < grace:
+                    continue  # being typed in
                 if typed is None or not same(float(typed), float(wanted)):
                     self.set_quietly(binding.handle, binding.format(wanted))
             elif not same(binding.handle.value, wanted):

@@ -42,3 +42,22 @@ def wait_for(predicate, timeout=20.0, every=0.02):
 @pytest.fixture(name="wait_for")
 def wait_for_fixture():
     return wait_for
+
+
+@pytest.fixture
+def start_demo():
+    """``start_demo(*argv)`` starts the demo as ``fi-demo --port 0 ARGV`` does and returns ``(url, demo)``;
+    every demo it started is stopped at the end of the test."""
+    from app import server
+
+    started = []
+
+    def start(*argv: str):
+        srv, demo = server.start(server.build_parser().parse_args(["--port", "0", *argv]))
+        started.append((srv, demo))
+        return f"http://127.0.0.1:{srv.get_port()}", demo
+
+    yield start
+    for srv, demo in started:
+        demo.stop()
+        srv.stop()

@@ -14,8 +14,6 @@ import pytest
 from browser_flags import CHROMIUM, CHROMIUM_ARGS
 from conftest import wait_for
 
-from app import server
-
 pytestmark = pytest.mark.browser
 
 TITLE = "‖e_p‖ position error [m]"
@@ -32,12 +30,8 @@ CHART = """(title) => {
 
 
 @pytest.fixture
-def circling_demo():
-    args = server.build_parser().parse_args(["--port", "0", "--scenario", "circle"])
-    srv, demo = server.start(args)
-    yield f"http://127.0.0.1:{srv.get_port()}", demo
-    demo.stop()
-    srv.stop()
+def circling_demo(start_demo):
+    return start_demo("--scenario", "circle")
 
 
 class GizmoDrag:

@@ -11,18 +11,12 @@ import pytest
 from browser_flags import CHROMIUM, CHROMIUM_ARGS
 from conftest import wait_for
 
-from app import server
-
 pytestmark = pytest.mark.browser
 
 
 @pytest.fixture
-def running_demo():
-    args = server.build_parser().parse_args(["--port", "0", "--ghosts", "none"])
-    srv, demo = server.start(args)
-    yield f"http://127.0.0.1:{srv.get_port()}", demo
-    demo.stop()
-    srv.stop()
+def running_demo(start_demo):
+    return start_demo("--ghosts", "none")
 
 
 def test_the_filter_view_and_a_small_gain_map_in_the_page(running_demo, tmp_path):

@@ -104,24 +104,37 @@ class ChainState:
     """Forward kinematics of a chain at one configuration (or a batch of them).
 
     Link frames are derived from the joint frames on first use, so the hot loop pays only for the
-    links it asks for (:meth:`link_frames`).
+    links it asks for (:meth:`link_frames`). A batch keeps its joint frames batch-last, (n, 4, 3, B): the
+    products and the Jacobian then run on contiguous rows of B numbers; ``T_world_joint`` is built from
+    them on first use.
     """
 
-    __slots__ = ("T_world_joint", "_T_world_link", "_chain", "q")
+    __slots__ = ("_T_world_joint", "_T_world_link", "_chain", "_soa", "q")
 
-    def __init__(self, chain: Chain, q: np.ndarray, T_world_joint: np.ndarray) -> None:
+    def __init__(self, chain: Chain, q: np.ndarray, T_world_joint: np.ndarray | None, soa: np.ndarray | None = None):
         self._chain = chain
         self.q = q
         """(..., n) joint positions."""
-        self.T_world_joint = T_world_joint
+        self._T_world_joint = T_world_joint
+        self._soa = soa  # (n, 4, 3, B) for a batch (then T_world_joint is None until asked for)
+        self._T_world_link = None
+
+    @property
+    def T_world_joint(self) -> np.ndarray:
         """(..., n, 4, 4) frame at each actuated joint's origin, after its motion, whose z axis is the joint
         axis (world coordinates). Its x, y axes are a fixed rotation of the URDF joint frame's."""
-        self._T_world_link = None
+        if self._T_world_joint is None:
+            self._T_world_joint = _frames_from_soa(self._soa, self.q.shape[:-1])
+        return self._T_world_joint
 
     def link_frames(self, links: Sequence[int] | np.ndarray) -> np.ndarray:
         """(..., P, 4, 4) world frames of the given link indices."""
         links = np.asarray(links, dtype=int)
         chain = self._chain
+        if self._soa is not None:  # a batch: the very arithmetic of the batched point kinematics
+            frames = [_frame_soa(self._soa, chain._owner[i], chain._link_offset[i]) for i in links.tolist()]
+            soa = np.stack(frames) if frames else np.zeros((0, 4, 3, self._soa.shape[-1]))
+            return _frames_from_soa(soa, self.q.shape[:-1])
         owner = chain._owner[links]
         if np.all(owner > 0):
             return self.T_world_joint.take(owner - 1, axis=-3) @ chain._link_offset[links]
@@ -136,6 +149,66 @@ class ChainState:
         if self._T_world_link is None:
             self._T_world_link = self.link_frames(np.arange(len(self._chain.link_names)))
         return self._T_world_link
+
+
+def _frames_from_soa(soa: np.ndarray, lead: tuple[int, ...]) -> np.ndarray:
+    """(*lead, P, 4, 4) frames from their batch-last columns (P, 4, 3, B)."""
+    T = np.zeros((soa.shape[-1], soa.shape[0], 4, 4))
+    T[..., :3, :] = soa.transpose(3, 0, 2, 1)
+    T[..., 3, 3] = 1.0
+    return T.reshape(lead + T.shape[1:])
+
+
+def _frame_soa(soa: np.ndarray, owner: int, offset: np.ndarray) -> np.ndarray:
+    """(4, 3, B) columns of ``T_owner @ offset`` for a batch-last stack of joint frames (n, 4, 3, B).
+
+    ``owner`` is the joint index + 1 (0: the constant ``offset`` itself, before any actuated joint).
+    """
+    B = soa.shape[-1]
+    if owner == 0:
+        return np.broadcast_to(offset[:3, :].T[:, :, None], (4, 3, B)).copy()
+    # Column j of T @ C is sum_l C[l, j] column l of T: one product C^T @ (4, 3 B).
+    return offset.T.dot(soa[owner - 1].reshape(4, 3 * B)).reshape(4, 3, B)
+
+
+def point_kinematics_soa(
+    chain: Chain, soa: np.ndarray, owner: int, offset: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pose and Jacobian of one point over a batch, from the batch-last joint frames (n, 4, 3, B).
+
+    Args:
+        chain: The chain.
+        soa: Output of ``Chain._frames_soa``.
+        owner: Index + 1 of the last actuated joint that moves the point (0: none).
+        offset: (4, 4) frame of the point (with its link's orientation) in that joint's moved frame.
+
+    Returns:
+        ``(p, R, J)``: (B, 3) world positions, (B, 3, 3) ``R_world_link`` (both views of batch-last arrays)
+        and the (B, 6, n) geometric Jacobians (world-aligned, linear rows first, C-contiguous).
+    """
+    T = _frame_soa(soa, owner, offset)  # (4, 3, B)
+    p = T[3]  # (3, B)
+    n, B = chain.n_dof, soa.shape[-1]
+    # Column k: [z_k x (p - o_k); z_k] (revolute), [z_k; 0] (prismatic); zero past the owner. Written out on
+    # (k, B) rows, then transposed once to the (B, 6, n) layout of the batched products that follow.
+    Js = np.zeros((6, n, B)) if owner < n or chain._has_prismatic else np.empty((6, n, B))
+    z = soa[:owner, 2]  # (owner, 3, B) world joint axes
+    d = p - soa[:owner, 3]  # (owner, 3, B) joint origin -> point
+    zx, zy, zz = z[:, 0], z[:, 1], z[:, 2]
+    dx, dy, dz = d[:, 0], d[:, 1], d[:, 2]
+    lin = Js[:3, :owner]
+    np.multiply(zy, dz, out=lin[0])
+    lin[0] -= zz * dy
+    np.multiply(zz, dx, out=lin[1])
+    lin[1] -= zx * dz
+    np.multiply(zx, dy, out=lin[2])
+    lin[2] -= zy * dx
+    Js[3:, :owner] = z.transpose(1, 0, 2)
+    if chain._has_prismatic:  # prismatic columns: [z; 0]
+        pris = np.flatnonzero(chain._prismatic[:owner])
+        Js[:3, pris] = Js[3:, pris]
+        Js[3:, pris] = 0.0
+    return p.T, T[:3].transpose(2, 1, 0), np.ascontiguousarray(Js.transpose(2, 0, 1))
 
 
 class Chain:
@@ -203,10 +276,13 @@ class Chain:
             owner.append(k)
             link_offsets.append(acc.copy())
         O_all = np.array(origins)  # (n, 4, 4)
+        self._O_T = np.ascontiguousarray(O_all.transpose(0, 2, 1))  # (n, 4, 4): O_k^T, for the batch products
+        self._O_first = O_all[0, :3, :].T[:, :, None]  # (4, 3, 1): the first joint's frame at q = 0, batch last
         self._owner = np.array(owner)  # (L,)
         self._link_offset = np.array(link_offsets)  # (L, 4, 4)
         revolute = np.array([joints[i].joint_type == "revolute" for i in actuated], dtype=float)
         self._revolute = revolute  # (n,)
+        self._is_revolute = tuple(bool(r) for r in revolute)  # the same as Python bools, for the batch loop
         self._prismatic = 1.0 - revolute
         self._has_prismatic = bool(np.any(self._prismatic))
         # local_k(q) = O_k @ Rz(q) = O_k + sin(q) O_k Z1 + (1 - cos(q)) O_k Z2 for revolute joints
@@ -256,35 +332,55 @@ class Chain:
             The moved frame of every actuated joint and of every link, in world coordinates.
         """
         q = np.asarray(q, dtype=float)
-        return ChainState(self, q, self._joint_frames(q))
+        if q.ndim == 1:
+            return ChainState(self, q, self._joint_frames(q))
+        return ChainState(self, q, None, self._frames_soa(q.reshape(-1, self.n_dof)))
 
     def _joint_frames(self, q: np.ndarray) -> np.ndarray:
         """(..., n, 4, 4) moved frames of the actuated joints, for a float array q (..., n)."""
+        if q.ndim != 1:
+            return _frames_from_soa(self._frames_soa(q.reshape(-1, self.n_dof)), q.shape[:-1])
         n = self.n_dof
         # All local transforms in one product: local_k = O_k + sin(q_k) O_k Z1 + (1 - cos(q_k)) O_k Z2
         # (+ q_k O_k Tz for prismatic joints), written as a linear map of [sin q, cos q (, q)].
-        if q.ndim == 1:
-            # [sin q, cos q, (q,) 1]: the trailing 1 picks the constant row of _basis1 (one call fewer).
-            args = (np.sin(q), np.cos(q), q, _ONE) if self._has_prismatic else (np.sin(q), np.cos(q), _ONE)
-            # Cumulative products T_k = local_0 ... local_k: n - 1 ndarray.dot calls on 4 x 4 matrices are
-            # cheaper than a log2(n) parallel scan of stacked products (call overhead dominates).
-            local = list(np.concatenate(args).dot(self._basis1).reshape(n, 4, 4))
-            T = local[0]
-            for k in range(1, n):
-                T = local[k] = T.dot(local[k])
-            return np.array(local)
-        # A batch: the flops dominate, and the sequential product does the fewest. Joint-major layout
-        # (n, ..., 4, 4), so that every product reads and writes contiguous stacks.
-        args = (np.sin(q), np.cos(q), q) if self._has_prismatic else (np.sin(q), np.cos(q))
-        x = np.concatenate(args, axis=-1).reshape(-1, args[0].shape[-1] * len(args))  # (B, 2n or 3n)
-        local = (x @ self._basis + self._basis0).reshape(-1, n, 4, 4)
-        local = np.ascontiguousarray(local.transpose(1, 0, 2, 3))  # (n, B, 4, 4)
-        frames = np.empty_like(local)
-        frames[0] = local[0]
+        # [sin q, cos q, (q,) 1]: the trailing 1 picks the constant row of _basis1 (one call fewer).
+        args = (np.sin(q), np.cos(q), q, _ONE) if self._has_prismatic else (np.sin(q), np.cos(q), _ONE)
+        # Cumulative products T_k = local_0 ... local_k: n - 1 ndarray.dot calls on 4 x 4 matrices are
+        # cheaper than a log2(n) parallel scan of stacked products (call overhead dominates).
+        local = list(np.concatenate(args).dot(self._basis1).reshape(n, 4, 4))
+        T = local[0]
         for k in range(1, n):
-            np.matmul(frames[k - 1], local[k], out=frames[k])
-        frames = frames.transpose(1, 0, 2, 3)  # (B, n, 4, 4), a view
-        return frames if q.ndim == 2 else frames.reshape(q.shape[:-1] + (n, 4, 4))
+            T = local[k] = T.dot(local[k])
+        return np.array(local)
+
+    def _frames_soa(self, q: np.ndarray) -> np.ndarray:
+        """(n, 4, 3, B) moved joint frames of a batch q (B, n), batch last: ``F[k, j, i, b]`` is entry
+        (i, j) of robot b's 4 x 4 frame of joint k (its constant last row left out).
+
+        A batch: the flops dominate. T_k = (T_{k-1} O_k) Rz(q_k): the product with the constant O_k is one
+        BLAS call over the whole batch, and the joint motion mixes only columns 0 and 1 (a rotation about
+        z; a prismatic joint moves column 3 along column 2), element-wise on contiguous blocks of 3 B.
+        """
+        n, B = self.n_dof, q.shape[0]
+        qT = np.ascontiguousarray(q.T)  # (n, B)
+        c, s = np.cos(qT), np.sin(qT)
+        F = np.empty((n, 4, 3, B))
+        F[0] = self._O_first
+        flat = F.reshape(n, 4, 3 * B)
+        for k in range(n):
+            if k:
+                self._O_T[k].dot(flat[k - 1], out=flat[k])  # columns of T_{k-1} O_k: O_k^T @ (4, 3 B)
+            M = F[k]
+            if self._is_revolute[k]:
+                col0, col1 = M[0], M[1]
+                t = col0 * s[k]
+                col0 *= c[k]
+                col0 += col1 * s[k]  # c x + s y
+                col1 *= c[k]
+                col1 -= t  # -s x + c y
+            else:
+                M[3] += M[2] * qT[k]
+        return F
 
     def point_kinematics(
         self, state: ChainState, link: int, point: np.ndarray | None = None
@@ -301,8 +397,8 @@ class Chain:
             and the (..., 3, n) linear and angular Jacobian rows (world-aligned).
         """
         owner = self._owner[link]
-        Tj = state.T_world_joint
-        if Tj.ndim == 3:  # one robot: plain indexing and ndarray.dot (much less overhead than @)
+        if state._soa is None:  # one robot: plain indexing and ndarray.dot (much less overhead than @)
+            Tj = state.T_world_joint
             T = Tj[owner - 1].dot(self._link_offset[link]) if owner else self._link_offset[link]
             R = T[:3, :3]
             p = T[:3, 3] if point is None else R.dot(point) + T[:3, 3]
@@ -310,24 +406,28 @@ class Chain:
             d = p - Tj[:, :3, 3]  # (n, 3) joint origin -> point
             # cross(z, d) = eps_ijk z_j d_k as one product with the Levi-Civita tensor (np.cross is slower).
             lin = (z[:, :, None] * d[:, None, :]).reshape(-1, 9).dot(_LEVI_CIVITA)  # (n, 3)
-        else:
-            if owner:
-                T = Tj[..., owner - 1, :, :] @ self._link_offset[link]
-            else:
-                T = np.broadcast_to(self._link_offset[link], state.q.shape[:-1] + (4, 4))
-            R = T[..., :3, :3]
-            p = T[..., :3, 3] if point is None else (R @ point) + T[..., :3, 3]
-            z = Tj[..., :3, 2]
-            d = p[..., None, :] - Tj[..., :3, 3]
-            lin = (z[..., :, None] * d[..., None, :]).reshape(d.shape[:-1] + (9,)) @ _LEVI_CIVITA
-        ang = z
-        if self._has_prismatic:
-            lin = lin * self._revolute[:, None] + z * self._prismatic[:, None]
-            ang = z * self._revolute[:, None]
-        if owner < self.n_dof:  # joints after the link do not move it
-            mask = (np.arange(self.n_dof) < owner).astype(float)[:, None]
-            lin, ang = lin * mask, ang * mask
-        return p, R, lin.swapaxes(-1, -2), ang.swapaxes(-1, -2)
+            ang = z
+            if self._has_prismatic:
+                lin = lin * self._revolute[:, None] + z * self._prismatic[:, None]
+                ang = z * self._revolute[:, None]
+            if owner < self.n_dof:  # joints after the link do not move it
+                mask = (np.arange(self.n_dof) < owner).astype(float)[:, None]
+                lin, ang = lin * mask, ang * mask
+            return p, R, lin.T, ang.T
+        p, R, J = point_kinematics_soa(self, state._soa, int(owner), self._point_offset(link, point))
+        lead = state.q.shape[:-1]
+        J = J.reshape(lead + J.shape[1:])
+        return p.reshape(lead + (3,)), R.reshape(lead + (3, 3)), J[..., :3, :], J[..., 3:, :]
+
+    def _point_offset(self, link: int, point: np.ndarray | None) -> np.ndarray:
+        """(4, 4) ``C_link @ Trans(point)``: the frame at the point, with the link's orientation, in the
+        moved frame of the link's owner joint."""
+        offset = self._link_offset[link]
+        if point is None or not np.any(point):
+            return offset
+        out = offset.copy()
+        out[:3, 3] = offset[:3, :3] @ point + offset[:3, 3]
+        return out
 
     def check_q(self, q: np.ndarray, name: str = "q") -> np.ndarray:
         """Validate a configuration (finite, trailing size ``n``) and return a float copy."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fi_core.chain import Chain, ChainState
+from fi_core.chain import Chain, ChainState, point_kinematics_soa
 from fi_core.exceptions import InvalidParameterError
 
 _MASK4 = np.array([1.0, 1.0, 1.0, 0.0])  # [p, 1] -> [p, 0]
@@ -41,6 +41,7 @@ class PointKinematics:
         self.chain, self.link, self.owner, self.n = chain, link, owner, n
         self._offset = chain._link_offset[link]  # owner's moved joint frame -> link frame
         self._point = np.array(point, dtype=float) if np.any(point) else None
+        self._point_offset = chain._point_offset(link, self._point)  # (4, 4), for the batch path
         self._prismatic = chain._has_prismatic
         # W maps vec(z [o - p, 1]^T) (12, index 4 j + k) to [J_lin; J_ang] per column: J_lin_i = sum eps_ijl
         # z_j (p - o)_k = -sum eps_ijk z_j (o - p)_k, J_ang_i = z_i (times 1); prismatic: J_lin = z, J_ang = 0.
@@ -69,23 +70,6 @@ class PointKinematics:
             return (outer[:, None, :] @ self._W_joint)[:, 0, :].T
         return self._W_T.dot(outer.T)  # (6, n)
 
-    def _jacobian_batch(self, Tj: np.ndarray, p: np.ndarray) -> np.ndarray:
-        # A batch: flops matter, so the cross product z_k x (p - o_k) is written out on (..., n) arrays.
-        z = Tj[..., :3, 2]  # (..., n, 3)
-        d = p[..., None, :] - Tj[..., :3, 3]  # (..., n, 3)
-        zx, zy, zz = z[..., 0], z[..., 1], z[..., 2]
-        dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
-        J = np.empty(z.shape[:-2] + (6, z.shape[-2]))
-        J[..., 0, :] = zy * dz - zz * dy
-        J[..., 1, :] = zz * dx - zx * dz
-        J[..., 2, :] = zx * dy - zy * dx
-        J[..., 3:, :] = z.swapaxes(-1, -2)
-        if self._prismatic:  # prismatic columns: [z; 0]
-            pris = self.chain._prismatic.astype(bool)
-            J[..., :3, pris] = J[..., 3:, pris]
-            J[..., 3:, pris] = 0.0
-        return J
-
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, ChainState]:
         """Kinematics at q.
 
@@ -98,17 +82,18 @@ class PointKinematics:
             :class:`ChainState` (joint frames) for other points (the obstacle's control points).
         """
         owner = self.owner
-        Tj = self.chain._joint_frames(q)  # (..., n, 4, 4), the very arithmetic of Chain.forward
-        T_pt = Tj[owner - 1].dot(self._offset) if q.ndim == 1 else Tj[..., owner - 1, :, :] @ self._offset
-        R = T_pt[..., :3, :3]
-        if self._point is None:
-            p = T_pt[..., :3, 3]
-        else:
-            p = (R.dot(self._point) if q.ndim == 1 else R @ self._point) + T_pt[..., :3, 3]
-        if q.ndim == 1:
-            J = self._jacobian_single(Tj, T_pt, p)
-        else:
-            J = self._jacobian_batch(Tj, p)
+        if q.ndim != 1:
+            soa = self.chain._frames_soa(q if q.ndim == 2 else q.reshape(-1, self.n))
+            p, R, J = point_kinematics_soa(self.chain, soa, owner, self._point_offset)
+            if q.ndim != 2:
+                lead = q.shape[:-1]
+                p, R, J = p.reshape(lead + (3,)), R.reshape(lead + (3, 3)), J.reshape(lead + J.shape[1:])
+            return p, R, J, ChainState(self.chain, q, None, soa)
+        Tj = self.chain._joint_frames(q)  # (n, 4, 4), the very arithmetic of Chain.forward
+        T_pt = Tj[owner - 1].dot(self._offset)
+        R = T_pt[:3, :3]
+        p = T_pt[:3, 3] if self._point is None else R.dot(self._point) + T_pt[:3, 3]
+        J = self._jacobian_single(Tj, T_pt, p)
         if self._mask is not None:
             J = J * self._mask
         return p, R, J, ChainState(self.chain, q, Tj)

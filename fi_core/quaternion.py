@@ -78,17 +78,31 @@ def from_matrix(R: np.ndarray) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     if R.ndim == 2:
         return _from_matrix_single(R)
+    q = _shepperd_rows(R)  # (4, ...) unnormalised
+    q *= np.where(q[0] < 0, -1.0, 1.0) / np.sqrt(np.sum(q * q, axis=0))
+    return np.moveaxis(q, 0, -1)
+
+
+def _shepperd_rows(R: np.ndarray) -> np.ndarray:
+    """(4, ...) quaternions of rotation matrices (..., 3, 3), unnormalised and unsigned (Shepperd).
+
+    Row i of the symmetric 4 x 4 matrix below is 4 q_i q; the row with the largest diagonal entry is the
+    well-conditioned one (the first on ties). Components first: every line runs on contiguous rows, and
+    the common case (w largest everywhere) costs one comparison.
+    """
     (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = ((R[..., i, 0], R[..., i, 1], R[..., i, 2]) for i in range(3))
-    # Shepperd: row i of the symmetric (..., 4, 4) matrix below is 4 q_i q; the row with the largest
-    # diagonal entry is the well-conditioned one.
     t0, t1, t2, t3 = 1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22
     a, b, c = m21 - m12, m02 - m20, m10 - m01
+    top = np.maximum(np.maximum(t0, t1), np.maximum(t2, t3))
+    first = t0 == top
+    q = np.array((t0, a, b, c))
+    if first.all():
+        return q
     d, e, f = m01 + m10, m02 + m20, m12 + m21
-    cand = np.stack((t0, a, b, c, a, t1, d, e, b, d, t2, f, c, e, f, t3), axis=-1).reshape(R.shape[:-2] + (4, 4))
-    best = np.argmax(np.stack((t0, t1, t2, t3), axis=-1), axis=-1)
-    q = np.take_along_axis(cand, best[..., None, None], axis=-2)[..., 0, :]
-    q = q / np.sqrt(np.sum(q * q, axis=-1, keepdims=True))
-    return q * np.where(q[..., :1] < 0, -1.0, 1.0)
+    second = t1 == top
+    third = t2 == top
+    q = np.where(first, q, np.where(second, (a, t1, d, e), np.where(third, (b, d, t2, f), (c, e, f, t3))))
+    return q
 
 
 def _from_matrix_single(R: np.ndarray) -> np.ndarray:
@@ -181,6 +195,16 @@ def signed_error(quat_desired: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, n
             w * zd - ed * z - (xd * y - yd * x),
         )
         return np.array((w, x, y, z)), np.array(e_o)
-    quat = from_matrix(R)
-    quat = quat * np.where(quat @ quat_desired < 0, -1.0, 1.0)[..., None]
-    return quat, orientation_error(quat_desired, quat)
+    q = _shepperd_rows(R)  # (4, ...): components first, so that every line below runs on contiguous rows
+    qd = quat_desired
+    q *= np.where(qd.dot(q.reshape(4, -1)).reshape(q.shape[1:]) < 0, -1.0, 1.0) / np.sqrt(np.sum(q * q, axis=0))
+    (w, x, y, z), (ed, xd, yd, zd) = q, qd.tolist()
+    e_o = np.stack(
+        (
+            xd * w - ed * x - (yd * z - zd * y),
+            yd * w - ed * y - (zd * x - xd * z),
+            zd * w - ed * z - (xd * y - yd * x),
+        ),
+        axis=-1,
+    )  # eq. (34)
+    return np.moveaxis(q, 0, -1), e_o

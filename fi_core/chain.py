@@ -151,6 +151,20 @@ class ChainState:
         return self._T_world_link
 
 
+def _cos_sin(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cos q, sin q) from one tangent of the half angle: t = tan(q / 2), cos q = (1 - t^2) / (1 + t^2),
+    sin q = 2 t / (1 + t^2) (NumPy's tan is vectorised, its sin and cos are several times slower; the
+    results agree with them to a few ulps, also at q = pi where t is huge but finite)."""
+    t = np.tan(0.5 * q)
+    t2 = t * t
+    inv = np.reciprocal(t2 + 1.0)
+    np.subtract(1.0, t2, out=t2)
+    t2 *= inv
+    t *= inv
+    t += t
+    return t2, t
+
+
 def _frames_from_soa(soa: np.ndarray, lead: tuple[int, ...]) -> np.ndarray:
     """(*lead, P, 4, 4) frames from their batch-last columns (P, 4, 3, B)."""
     T = np.zeros((soa.shape[-1], soa.shape[0], 4, 4))
@@ -172,7 +186,7 @@ def _frame_soa(soa: np.ndarray, owner: int, offset: np.ndarray) -> np.ndarray:
 
 
 def point_kinematics_soa(
-    chain: Chain, soa: np.ndarray, owner: int, offset: np.ndarray
+    chain: Chain, soa: np.ndarray, owner: int, offset: np.ndarray, rows: int = 6
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pose and Jacobian of one point over a batch, from the batch-last joint frames (n, 4, 3, B).
 
@@ -181,17 +195,19 @@ def point_kinematics_soa(
         soa: Output of ``Chain._frames_soa``.
         owner: Index + 1 of the last actuated joint that moves the point (0: none).
         offset: (4, 4) frame of the point (with its link's orientation) in that joint's moved frame.
+        rows: 6 for the whole Jacobian, 3 for its linear rows only (a position task needs no more).
 
     Returns:
         ``(p, R, J)``: (B, 3) world positions, (B, 3, 3) ``R_world_link`` (both views of batch-last arrays)
-        and the (B, 6, n) geometric Jacobians (world-aligned, linear rows first, C-contiguous).
+        and the (B, rows, n) geometric Jacobians (world-aligned, linear rows first, C-contiguous).
     """
     T = _frame_soa(soa, owner, offset)  # (4, 3, B)
     p = T[3]  # (3, B)
     n, B = chain.n_dof, soa.shape[-1]
     # Column k: [z_k x (p - o_k); z_k] (revolute), [z_k; 0] (prismatic); zero past the owner. Written out on
     # (k, B) rows, then transposed once to the (B, 6, n) layout of the batched products that follow.
-    Js = np.zeros((6, n, B)) if owner < n or chain._has_prismatic else np.empty((6, n, B))
+    pris = np.flatnonzero(chain._prismatic[:owner]) if chain._has_prismatic else None
+    Js = np.zeros((rows, n, B)) if owner < n or pris is not None else np.empty((rows, n, B))
     z = soa[:owner, 2]  # (owner, 3, B) world joint axes
     d = p - soa[:owner, 3]  # (owner, 3, B) joint origin -> point
     zx, zy, zz = z[:, 0], z[:, 1], z[:, 2]
@@ -203,10 +219,10 @@ def point_kinematics_soa(
     lin[1] -= zx * dz
     np.multiply(zx, dy, out=lin[2])
     lin[2] -= zy * dx
-    Js[3:, :owner] = z.transpose(1, 0, 2)
-    if chain._has_prismatic:  # prismatic columns: [z; 0]
-        pris = np.flatnonzero(chain._prismatic[:owner])
-        Js[:3, pris] = Js[3:, pris]
+    if rows == 6:
+        Js[3:, :owner] = z.transpose(1, 0, 2)
+    if pris is not None:  # prismatic columns: [z; 0]
+        Js[:3, pris] = z[pris].transpose(1, 0, 2)
         Js[3:, pris] = 0.0
     return p.T, T[:3].transpose(2, 1, 0), np.ascontiguousarray(Js.transpose(2, 0, 1))
 
@@ -302,6 +318,9 @@ class Chain:
         self._basis = basis[:rows].reshape(rows, 16 * n)  # (2n or 3n, 16 n)
         self._basis0 = (O_all + O_cos).reshape(16 * n)
         self._basis1 = np.vstack((self._basis, self._basis0))  # the same with the constant as a last row
+        # [q, q + pi/2, pi/2] = q @ _select + _shift, whose sine is [sin q, cos q, 1] (revolute chains).
+        self._select = np.hstack((np.eye(n), np.eye(n), np.zeros((n, 1))))
+        self._shift = np.concatenate((np.zeros(n), np.full(n + 1, np.pi / 2)))
 
     # ------------------------------------------------------------------ lookup
     def link_index(self, link: str | int) -> int:
@@ -344,14 +363,19 @@ class Chain:
         # All local transforms in one product: local_k = O_k + sin(q_k) O_k Z1 + (1 - cos(q_k)) O_k Z2
         # (+ q_k O_k Tz for prismatic joints), written as a linear map of [sin q, cos q (, q)].
         # [sin q, cos q, (q,) 1]: the trailing 1 picks the constant row of _basis1 (one call fewer).
-        args = (np.sin(q), np.cos(q), q, _ONE) if self._has_prismatic else (np.sin(q), np.cos(q), _ONE)
+        if self._has_prismatic:
+            x = np.concatenate((np.sin(q), np.cos(q), q, _ONE))
+        else:  # the same vector from one sine: cos q = sin(q + pi/2), and sin(pi/2) = 1 exactly
+            x = np.sin(q.dot(self._select) + self._shift)
         # Cumulative products T_k = local_0 ... local_k: n - 1 ndarray.dot calls on 4 x 4 matrices are
         # cheaper than a log2(n) parallel scan of stacked products (call overhead dominates).
-        local = list(np.concatenate(args).dot(self._basis1).reshape(n, 4, 4))
-        T = local[0]
+        L = x.dot(self._basis1).reshape(n, 4, 4)
+        T = L[0]
+        frames = [T]
         for k in range(1, n):
-            T = local[k] = T.dot(local[k])
-        return np.array(local)
+            T = T.dot(L[k])
+            frames.append(T)
+        return np.array(frames)
 
     def _frames_soa(self, q: np.ndarray) -> np.ndarray:
         """(n, 4, 3, B) moved joint frames of a batch q (B, n), batch last: ``F[k, j, i, b]`` is entry
@@ -363,7 +387,7 @@ class Chain:
         """
         n, B = self.n_dof, q.shape[0]
         qT = np.ascontiguousarray(q.T)  # (n, B)
-        c, s = np.cos(qT), np.sin(qT)
+        c, s = _cos_sin(qT)
         F = np.empty((n, 4, 3, B))
         F[0] = self._O_first
         flat = F.reshape(n, 4, 3 * B)
@@ -399,9 +423,9 @@ class Chain:
         owner = self._owner[link]
         if state._soa is None:  # one robot: plain indexing and ndarray.dot (much less overhead than @)
             Tj = state.T_world_joint
-            T = Tj[owner - 1].dot(self._link_offset[link]) if owner else self._link_offset[link]
-            R = T[:3, :3]
-            p = T[:3, 3] if point is None else R.dot(point) + T[:3, 3]
+            offset = self._point_offset(link, point)
+            T = Tj[owner - 1].dot(offset) if owner else offset
+            R, p = T[:3, :3], T[:3, 3]
             z = Tj[:, :3, 2]  # (n, 3) world joint axes: the z columns of the joint frames
             d = p - Tj[:, :3, 3]  # (n, 3) joint origin -> point
             # cross(z, d) = eps_ijk z_j d_k as one product with the Levi-Civita tensor (np.cross is slower).

@@ -17,7 +17,6 @@ from fi_core.chain import Chain, ChainState, point_kinematics_soa
 from fi_core.exceptions import InvalidParameterError
 
 _MASK4 = np.array([1.0, 1.0, 1.0, 0.0])  # [p, 1] -> [p, 0]
-_ZERO1 = np.zeros(1)
 
 
 class PointKinematics:
@@ -39,9 +38,8 @@ class PointKinematics:
             raise InvalidParameterError("link", link, "a link moved by at least one actuated joint")
         n = chain.n_dof
         self.chain, self.link, self.owner, self.n = chain, link, owner, n
-        self._offset = chain._link_offset[link]  # owner's moved joint frame -> link frame
         self._point = np.array(point, dtype=float) if np.any(point) else None
-        self._point_offset = chain._point_offset(link, self._point)  # (4, 4), for the batch path
+        self._point_offset = chain._point_offset(link, self._point)  # (4, 4) owner's moved frame -> point
         self._prismatic = chain._has_prismatic
         # W maps vec(z [o - p, 1]^T) (12, index 4 j + k) to [J_lin; J_ang] per column: J_lin_i = sum eps_ijl
         # z_j (p - o)_k = -sum eps_ijk z_j (o - p)_k, J_ang_i = z_i (times 1); prismatic: J_lin = z, J_ang = 0.
@@ -58,42 +56,44 @@ class PointKinematics:
         # Columns of joints after the owner do not move the point.
         self._mask = None if owner == n else (np.arange(n) < owner).astype(float)
 
-    def _jacobian_single(self, Tj: np.ndarray, T_pt: np.ndarray, p: np.ndarray) -> np.ndarray:
-        # Column k of J is [z_k x (p - o_k); z_k] (revolute): both are linear in the entries of the outer
-        # product z_k [o_k - p, 1]^T (3 x 4), so one product with the constant W gives all of J, laid out
-        # (6, n) and C-contiguous (the products that follow are then the cheapest).
-        p4 = T_pt[:, 3] * _MASK4 if self._point is None else np.concatenate((p, _ZERO1))  # [p, 0]
-        z = Tj[:, :3, 2]  # (n, 3) world joint axes
-        d1 = Tj[:, :, 3] - p4  # (n, 4): [o_k - p, 1]
-        outer = (z[:, :, None] * d1[:, None, :]).reshape(-1, 12)
-        if self._W_joint is not None:  # prismatic joints: a W per column, (n, 1, 12) @ (n, 12, 6)
-            return (outer[:, None, :] @ self._W_joint)[:, 0, :].T
-        return self._W_T.dot(outer.T)  # (6, n)
-
-    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, ChainState]:
+    def __call__(self, q: np.ndarray, rows: int = 6) -> tuple[np.ndarray, np.ndarray, np.ndarray, ChainState]:
         """Kinematics at q.
 
         Args:
             q: (n,) or (B, n) joint positions (rad or m), unvalidated (hot loop).
+            rows: 6, or 3 for the linear rows of J only (a batch's position task; one robot always gets 6).
 
         Returns:
             ``(p, R, J, state)``: (..., 3) world position of the point, (..., 3, 3) ``R_world_link``,
-            the (..., 6, n) geometric Jacobian (world-aligned, linear rows first), and the
+            the (..., 6, n) geometric Jacobian (world-aligned, linear rows first; (B, 3, n) with rows=3), the
             :class:`ChainState` (joint frames) for other points (the obstacle's control points).
         """
         owner = self.owner
         if q.ndim != 1:
             soa = self.chain._frames_soa(q if q.ndim == 2 else q.reshape(-1, self.n))
-            p, R, J = point_kinematics_soa(self.chain, soa, owner, self._point_offset)
+            p, R, J = point_kinematics_soa(self.chain, soa, owner, self._point_offset, rows)
             if q.ndim != 2:
                 lead = q.shape[:-1]
                 p, R, J = p.reshape(lead + (3,)), R.reshape(lead + (3, 3)), J.reshape(lead + J.shape[1:])
             return p, R, J, ChainState(self.chain, q, None, soa)
+        p, R, J, Tj = self.single(q)
+        return p, R, J, ChainState(self.chain, q, Tj)
+
+    def single(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`__call__` for one robot, q (n,), with the (n, 4, 4) joint frames in place of the state."""
         Tj = self.chain._joint_frames(q)  # (n, 4, 4), the very arithmetic of Chain.forward
-        T_pt = Tj[owner - 1].dot(self._offset)
-        R = T_pt[:3, :3]
-        p = T_pt[:3, 3] if self._point is None else R.dot(self._point) + T_pt[:3, 3]
-        J = self._jacobian_single(Tj, T_pt, p)
+        T_pt = Tj[self.owner - 1].dot(self._point_offset)  # the point's frame (the link's orientation)
+        # Column k of J is [z_k x (p - o_k); z_k] (revolute): both are linear in the entries of the outer
+        # product z_k [o_k - p, 1]^T (3 x 4), so one product with the constant W gives all of J, laid out
+        # (6, n) and C-contiguous (the products that follow are then the cheapest).
+        p4 = T_pt[:, 3]
+        z = Tj[:, :3, 2]  # (n, 3) world joint axes
+        d1 = Tj[:, :, 3] - p4 * _MASK4  # (n, 4): [o_k - p, 1]
+        outer = (z[:, :, None] * d1[:, None, :]).reshape(-1, 12)
+        if self._W_joint is not None:  # prismatic joints: a W per column, (n, 1, 12) @ (n, 12, 6)
+            J = (outer[:, None, :] @ self._W_joint)[:, 0, :].T
+        else:
+            J = self._W_T.dot(outer.T)  # (6, n)
         if self._mask is not None:
             J = J * self._mask
-        return p, R, J, ChainState(self.chain, q, Tj)
+        return p4[:3], T_pt[:3, :3], J, Tj

@@ -157,6 +157,40 @@ def orientation_error(quat_desired: np.ndarray, quat: np.ndarray) -> np.ndarray:
     return eta * eps_d - eta_d * eps - cross  # eq. (34)
 
 
+def signed_error_floats(
+    quat_desired: np.ndarray, R: np.ndarray
+) -> tuple[tuple[float, float, float, float], tuple[float, float, float]]:
+    """:func:`signed_error` of one (3, 3) rotation, as Python floats: ``((w, x, y, z), e_o)``.
+
+    Shepperd's method and eq. (34) on floats: the single-robot hot loop's path (no array is built).
+    """
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = R.tolist()
+    tr = m00 + m11 + m22
+    if tr >= m00 and tr >= m11 and tr >= m22:
+        r = math.sqrt(max(1.0 + tr, 0.0)) * 2.0  # 4 w
+        w, x, y, z = 0.25 * r, (m21 - m12) / r, (m02 - m20) / r, (m10 - m01) / r
+    elif m00 >= m11 and m00 >= m22:
+        r = math.sqrt(max(1.0 + m00 - m11 - m22, 0.0)) * 2.0  # 4 x
+        w, x, y, z = (m21 - m12) / r, 0.25 * r, (m01 + m10) / r, (m02 + m20) / r
+    elif m11 >= m22:
+        r = math.sqrt(max(1.0 - m00 + m11 - m22, 0.0)) * 2.0  # 4 y
+        w, x, y, z = (m02 - m20) / r, (m01 + m10) / r, 0.25 * r, (m12 + m21) / r
+    else:
+        r = math.sqrt(max(1.0 - m00 - m11 + m22, 0.0)) * 2.0  # 4 z
+        w, x, y, z = (m10 - m01) / r, (m02 + m20) / r, (m12 + m21) / r, 0.25 * r
+    ed, xd, yd, zd = quat_desired.tolist()
+    scale = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+    if w * ed + x * xd + y * yd + z * zd < 0.0:
+        scale = -scale
+    w, x, y, z = w * scale, x * scale, y * scale, z * scale
+    e_o = (
+        w * xd - ed * x - (yd * z - zd * y),
+        w * yd - ed * y - (zd * x - xd * z),
+        w * zd - ed * z - (xd * y - yd * x),
+    )  # eq. (34)
+    return (w, x, y, z), e_o
+
+
 def signed_error(quat_desired: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The orientation phi of R signed towards phi_d, and the error e_o of eq. (34) (the hot loop's path).
 
@@ -169,32 +203,9 @@ def signed_error(quat_desired: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, n
     Returns:
         ``(phi, e_o)``: (..., 4) and (..., 3).
     """
-    if R.ndim == 2:  # one robot: Shepperd's method and eq. (34) on Python floats (a few microseconds)
-        (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = R.tolist()
-        tr = m00 + m11 + m22
-        if tr >= m00 and tr >= m11 and tr >= m22:
-            r = math.sqrt(max(1.0 + tr, 0.0)) * 2.0  # 4 w
-            w, x, y, z = 0.25 * r, (m21 - m12) / r, (m02 - m20) / r, (m10 - m01) / r
-        elif m00 >= m11 and m00 >= m22:
-            r = math.sqrt(max(1.0 + m00 - m11 - m22, 0.0)) * 2.0  # 4 x
-            w, x, y, z = (m21 - m12) / r, 0.25 * r, (m01 + m10) / r, (m02 + m20) / r
-        elif m11 >= m22:
-            r = math.sqrt(max(1.0 - m00 + m11 - m22, 0.0)) * 2.0  # 4 y
-            w, x, y, z = (m02 - m20) / r, (m01 + m10) / r, 0.25 * r, (m12 + m21) / r
-        else:
-            r = math.sqrt(max(1.0 - m00 - m11 + m22, 0.0)) * 2.0  # 4 z
-            w, x, y, z = (m10 - m01) / r, (m02 + m20) / r, (m12 + m21) / r, 0.25 * r
-        ed, xd, yd, zd = quat_desired.tolist()
-        scale = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
-        if w * ed + x * xd + y * yd + z * zd < 0.0:
-            scale = -scale
-        w, x, y, z = w * scale, x * scale, y * scale, z * scale
-        e_o = (
-            w * xd - ed * x - (yd * z - zd * y),
-            w * yd - ed * y - (zd * x - xd * z),
-            w * zd - ed * z - (xd * y - yd * x),
-        )
-        return np.array((w, x, y, z)), np.array(e_o)
+    if R.ndim == 2:  # one robot: on Python floats (a few microseconds)
+        quat, e_o = signed_error_floats(quat_desired, R)
+        return np.array(quat), np.array(e_o)
     q = _shepperd_rows(R)  # (4, ...): components first, so that every line below runs on contiguous rows
     qd = quat_desired
     q *= np.where(qd.dot(q.reshape(4, -1)).reshape(q.shape[1:]) < 0, -1.0, 1.0) / np.sqrt(np.sum(q * q, axis=0))

@@ -98,16 +98,20 @@ class Circle:
         u = u / np.linalg.norm(u)
         object.__setattr__(self, "start_direction", u)
         object.__setattr__(self, "quat", quaternion.normalize(self.quat, "circle quaternion"))
-        # Precomputed for sample(), which the hot loop calls every step: r [u, n x u], (3, 2).
-        object.__setattr__(self, "_basis", self.radius * np.stack((u, np.cross(n, u)), axis=1))
+        # Precomputed for sample(), which the hot loop calls every step: [p; v] = M [cos a, sin a, 1] with
+        # p = center + r (cos a u + sin a w) and v = r rate (cos a w - sin a u), w = n x u; M is (6, 3).
+        w = np.cross(n, u)
+        rate = 2.0 * math.pi / self.period
+        M = np.zeros((6, 3))
+        M[:3, 0], M[:3, 1], M[:3, 2] = self.radius * u, self.radius * w, self.center
+        M[3:, 0], M[3:, 1] = self.radius * rate * w, -self.radius * rate * u
+        object.__setattr__(self, "_M", M)
+        object.__setattr__(self, "_rate", rate)
 
     def sample(self, t: float) -> ReferenceSample:
-        rate = 2.0 * math.pi / self.period
-        a = rate * t
-        c, s = math.cos(a), math.sin(a)
-        p = self.center + self._basis.dot((c, s))
-        v = self._basis.dot((-rate * s, rate * c))
-        return ReferenceSample(p, v, self.quat, _ZERO3)
+        a = self._rate * t
+        pv = self._M.dot(np.array((math.cos(a), math.sin(a), 1.0)))
+        return ReferenceSample(pv[:3], pv[3:], self.quat, _ZERO3)
 
 
 @dataclass(frozen=True, eq=False)  # array fields: compare by identity

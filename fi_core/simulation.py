@@ -255,6 +255,18 @@ class Simulation:
         self._gains = task_mod.gain_rows(prm.task, prm.position_axes, lambda_p, lambda_o)  # (m,) or (B, m)
         self._pose = prm.task == "pose"
         self._scalar_single = self._q.ndim == 1 and not isinstance(prm.gamma, np.ndarray)
+        # One robot, every joint active, no secondary objective, the point moved by a joint: the lean step.
+        self._lean = (
+            self._q.ndim == 1
+            and self._all_active
+            and prm.obstacle is None
+            and prm.joint_limits is None
+            and (self._pose or prm.position_axes == (0, 1, 2))
+            and isinstance(self._kinematics, PointKinematics)
+        )
+        self._rows = 6 if self._pose else 3  # a position task never reads the angular rows of J
+        self._gain_list = self._gains.tolist() if self._gains.ndim == 1 else None
+        self._theta_ones = np.ones(self._theta.size)
 
     # ------------------------------------------------------------------ the loop
     def step(self, dt: float) -> Snapshot:
@@ -266,11 +278,13 @@ class Simulation:
         """
         if type(dt) is not float or not (0.0 < dt <= 1.0):  # also catches NaN; full checks off the fast path
             dt = check_scalar("dt", dt, low=0.0, high=1.0, low_inclusive=False)
+        if self._lean:
+            return self._step_lean(dt)
         prm = self._params
         ref = (self.reference if self._reference is None else self._reference).sample(self._t)
         q = self._q
         active = self._active
-        p, R_ee, J, state = self._kinematics(q)  # J (..., 6, n)
+        p, R_ee, J, state = self._kinematics(q, self._rows)  # J (..., 6, n), or (B, 3, n) for a position task
         if not self._all_active:
             J = J.take(active, axis=-1)  # (..., 6, n_active)
         e_p = ref.position - p
@@ -300,36 +314,98 @@ class Simulation:
         q_new = q + dt * q_dot
         # One reduction over everything new: a NaN or inf anywhere makes the sum non-finite.
         total = float(q_new.sum()) + (0.0 if theta_new is None else float(theta_new.sum()))
-        if not math.isfinite(total) and not (
-            np.all(np.isfinite(q_new)) and (theta_new is None or np.all(np.isfinite(theta_new)))
-        ):
-            raise NumericalError(
-                f"the {prm.method} step at t = {self._t:.4f} s produced non-finite values; state left unchanged"
-            )
+        if not math.isfinite(total):
+            self._check_finite(q_new, theta_new)
         snap = Snapshot._make(
-            t=self._t,
-            q=q,
-            q_dot=q_dot,
-            u_command=u_command,
-            position=p,
-            rotation=R_ee,
-            position_ref=ref.position,
-            quat_ref=ref.quat,
-            position_error=e_p,
-            f=f,
-            f_limits=f_limits,
-            joint_limits=prm.joint_limits,
-            method=prm.method,
-            K=K,
-            theta=theta_new,
-            K_aug=K_aug,
-            quat_given=quat,
+            {
+                "t": self._t,
+                "q": q,
+                "q_dot": q_dot,
+                "u_command": u_command,
+                "position": p,
+                "rotation": R_ee,
+                "position_ref": ref.position,
+                "quat_ref": ref.quat,
+                "position_error": e_p,
+                "f": f,
+                "f_limits": f_limits,
+                "joint_limits": prm.joint_limits,
+                "method": prm.method,
+                "K": K,
+                "theta": theta_new,
+                "K_aug": K_aug,
+                "quat_given": quat,
+            }
         )
         self._q = q_new
         if theta_new is not None:
             self._theta = theta_new
         self._t += dt
         return snap
+
+    def _step_lean(self, dt: float) -> Snapshot:
+        """:meth:`step` of one robot without secondary objectives: the task on Python floats, one finite check."""
+        prm = self._params
+        ref = (self.reference if self._reference is None else self._reference).sample(self._t)
+        q = self._q
+        p, R_ee, J, _ = self._kinematics.single(q)  # J (6, n)
+        (px, py, pz), (rx, ry, rz), (vx, vy, vz) = p.tolist(), ref.position.tolist(), ref.velocity.tolist()
+        ex, ey, ez = rx - px, ry - py, rz - pz
+        g = self._gain_list
+        if self._pose:
+            quat, (ox, oy, oz) = quaternion.signed_error_floats(ref.quat, R_ee)  # eq. (34)
+            wx, wy, wz = ref.omega.tolist()
+            K = J
+            v = np.array((vx + g[0] * ex, vy + g[1] * ey, vz + g[2] * ez, wx + g[3] * ox, wy + g[4] * oy, wz + g[5] * oz))
+        else:
+            quat, K = None, J[:3]
+            v = np.array((vx + g[0] * ex, vy + g[1] * ey, vz + g[2] * ez))  # eq. (11)
+        u, theta_new = self._control(K, K, v, dt)
+        u_command = u
+        if prm.joint_speed_limit is not None:
+            peak = float(np.max(np.abs(u)))
+            u = u * min(1.0, prm.joint_speed_limit / max(peak, 1e-300))
+        if prm.joint_limit_clamp:
+            u = limits_mod.clamp_velocity_unchecked(prm.joint_limits, q, u, dt, self._active)
+        q_new = q + dt * u
+        # One product each: a NaN or inf anywhere makes it non-finite (an overflow only costs the full check).
+        if not (
+            math.isfinite(q_new.dot(q_new))
+            and (theta_new is None or math.isfinite(theta_new.ravel().dot(self._theta_ones)))
+        ):
+            self._check_finite(q_new, theta_new)
+        snap = Snapshot._make(
+            {
+                "t": self._t,
+                "q": q,
+                "q_dot": u,
+                "u_command": u_command,
+                "position": p,
+                "rotation": R_ee,
+                "position_ref": ref.position,
+                "quat_ref": ref.quat,
+                "position_error": np.array((ex, ey, ez)),
+                "f": self._zero_f,
+                "f_limits": self._zero_f,
+                "joint_limits": None,
+                "method": prm.method,
+                "K": K,
+                "theta": theta_new,
+                "K_aug": K,
+                "quat_given": quat,
+            }
+        )
+        self._q = q_new
+        if theta_new is not None:
+            self._theta = theta_new
+        self._t += dt
+        return snap
+
+    def _check_finite(self, q_new: np.ndarray, theta_new: np.ndarray | None) -> None:
+        if not (np.all(np.isfinite(q_new)) and (theta_new is None or np.all(np.isfinite(theta_new)))):
+            raise NumericalError(
+                f"the {self._params.method} step at t = {self._t:.4f} s produced non-finite values; state left unchanged"
+            )
 
     def _control(
         self, K: np.ndarray, K_aug: np.ndarray, v_aug: np.ndarray, dt: float
@@ -378,7 +454,7 @@ class _GeneralKinematics:
     def __init__(self, chain: Chain, link: int, point: np.ndarray) -> None:
         self.chain, self.link, self.point = chain, link, point
 
-    def __call__(self, q: np.ndarray):
+    def __call__(self, q: np.ndarray, rows: int = 6):
         state = self.chain.forward(q)
         p, R, J_lin, J_ang = self.chain.point_kinematics(state, self.link, self.point)
         return p, R, np.concatenate((J_lin, J_ang), axis=-2), state

@@ -53,13 +53,14 @@ class Snapshot:
     """(..., n_active, m_e) FI estimate after the step (None for the baselines)."""
     K_aug: np.ndarray = field(repr=False)
     """(..., m_e, n_active) the Jacobian that was inverted (K_+ with an obstacle, else K)."""
-    quat_given: np.ndarray | None = field(default=None, repr=False)
-    """Internal: phi when the step already computed it (pose task)."""
+    quat_given: np.ndarray | tuple[float, ...] | None = field(default=None, repr=False)
+    """Internal: phi when the step already computed it (pose task; a tuple of floats for one robot)."""
 
     @classmethod
-    def _make(cls, **fields) -> Snapshot:
+    def _make(cls, fields: dict) -> Snapshot:
         # The hot loop's constructor: a frozen dataclass __init__ pays one object.__setattr__ per field
-        # (a tenth of a whole step); every field is given here, so fill the instance dict directly.
+        # (a tenth of a whole step); every field is given here (a dict literal, cheaper than keywords), so
+        # fill the instance dict directly.
         snap = object.__new__(cls)
         snap.__dict__.update(fields)
         return snap
@@ -68,7 +69,7 @@ class Snapshot:
     def quat(self) -> np.ndarray:
         """(..., 4) end-effector orientation phi, wxyz, signed so that ``phi_d . phi >= 0``."""
         if self.quat_given is not None:
-            return self.quat_given
+            return np.asarray(self.quat_given, dtype=float)
         return _signed_quat(self.rotation, self.quat_ref)
 
     @cached_property

@@ -356,7 +356,8 @@ class Simulation:
             quat, (ox, oy, oz) = quaternion.signed_error_floats(ref.quat, R_ee)  # eq. (34)
             wx, wy, wz = ref.omega.tolist()
             K = J
-            v = np.array((vx + g[0] * ex, vy + g[1] * ey, vz + g[2] * ez, wx + g[3] * ox, wy + g[4] * oy, wz + g[5] * oz))
+            v = (vx + g[0] * ex, vy + g[1] * ey, vz + g[2] * ez, wx + g[3] * ox, wy + g[4] * oy, wz + g[5] * oz)
+            v = np.array(v)  # eq. (35)
         else:
             quat, K = None, J[:3]
             v = np.array((vx + g[0] * ex, vy + g[1] * ey, vz + g[2] * ez))  # eq. (11)
@@ -403,8 +404,9 @@ class Simulation:
 
     def _check_finite(self, q_new: np.ndarray, theta_new: np.ndarray | None) -> None:
         if not (np.all(np.isfinite(q_new)) and (theta_new is None or np.all(np.isfinite(theta_new)))):
+            method = self._params.method
             raise NumericalError(
-                f"the {self._params.method} step at t = {self._t:.4f} s produced non-finite values; state left unchanged"
+                f"the {method} step at t = {self._t:.4f} s produced non-finite values; state left unchanged"
             )
 
     def _control(

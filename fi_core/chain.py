@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fi_core.batch_kinematics import frame_soa, frames_from_soa, frames_soa, point_kinematics_soa
 from fi_core.exceptions import InvalidParameterError, ShapeError
 from fi_core.validation import check_array, check_choice
 
@@ -124,7 +125,7 @@ class ChainState:
         """(..., n, 4, 4) frame at each actuated joint's origin, after its motion, whose z axis is the joint
         axis (world coordinates). Its x, y axes are a fixed rotation of the URDF joint frame's."""
         if self._T_world_joint is None:
-            self._T_world_joint = _frames_from_soa(self._soa, self.q.shape[:-1])
+            self._T_world_joint = frames_from_soa(self._soa, self.q.shape[:-1])
         return self._T_world_joint
 
     def link_frames(self, links: Sequence[int] | np.ndarray) -> np.ndarray:
@@ -132,9 +133,9 @@ class ChainState:
         links = np.asarray(links, dtype=int)
         chain = self._chain
         if self._soa is not None:  # a batch: the very arithmetic of the batched point kinematics
-            frames = [_frame_soa(self._soa, chain._owner[i], chain._link_offset[i]) for i in links.tolist()]
+            frames = [frame_soa(self._soa, chain._owner[i], chain._link_offset[i]) for i in links.tolist()]
             soa = np.stack(frames) if frames else np.zeros((0, 4, 3, self._soa.shape[-1]))
-            return _frames_from_soa(soa, self.q.shape[:-1])
+            return frames_from_soa(soa, self.q.shape[:-1])
         owner = chain._owner[links]
         if np.all(owner > 0):
             return self.T_world_joint.take(owner - 1, axis=-3) @ chain._link_offset[links]
@@ -149,82 +150,6 @@ class ChainState:
         if self._T_world_link is None:
             self._T_world_link = self.link_frames(np.arange(len(self._chain.link_names)))
         return self._T_world_link
-
-
-def _cos_sin(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(cos q, sin q) from one tangent of the half angle: t = tan(q / 2), cos q = (1 - t^2) / (1 + t^2),
-    sin q = 2 t / (1 + t^2) (NumPy's tan is vectorised, its sin and cos are several times slower; the
-    results agree with them to a few ulps, also at q = pi where t is huge but finite)."""
-    t = np.tan(0.5 * q)
-    t2 = t * t
-    inv = np.reciprocal(t2 + 1.0)
-    np.subtract(1.0, t2, out=t2)
-    t2 *= inv
-    t *= inv
-    t += t
-    return t2, t
-
-
-def _frames_from_soa(soa: np.ndarray, lead: tuple[int, ...]) -> np.ndarray:
-    """(*lead, P, 4, 4) frames from their batch-last columns (P, 4, 3, B)."""
-    T = np.zeros((soa.shape[-1], soa.shape[0], 4, 4))
-    T[..., :3, :] = soa.transpose(3, 0, 2, 1)
-    T[..., 3, 3] = 1.0
-    return T.reshape(lead + T.shape[1:])
-
-
-def _frame_soa(soa: np.ndarray, owner: int, offset: np.ndarray) -> np.ndarray:
-    """(4, 3, B) columns of ``T_owner @ offset`` for a batch-last stack of joint frames (n, 4, 3, B).
-
-    ``owner`` is the joint index + 1 (0: the constant ``offset`` itself, before any actuated joint).
-    """
-    B = soa.shape[-1]
-    if owner == 0:
-        return np.broadcast_to(offset[:3, :].T[:, :, None], (4, 3, B)).copy()
-    # Column j of T @ C is sum_l C[l, j] column l of T: one product C^T @ (4, 3 B).
-    return offset.T.dot(soa[owner - 1].reshape(4, 3 * B)).reshape(4, 3, B)
-
-
-def point_kinematics_soa(
-    chain: Chain, soa: np.ndarray, owner: int, offset: np.ndarray, rows: int = 6
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Pose and Jacobian of one point over a batch, from the batch-last joint frames (n, 4, 3, B).
-
-    Args:
-        chain: The chain.
-        soa: Output of ``Chain._frames_soa``.
-        owner: Index + 1 of the last actuated joint that moves the point (0: none).
-        offset: (4, 4) frame of the point (with its link's orientation) in that joint's moved frame.
-        rows: 6 for the whole Jacobian, 3 for its linear rows only (a position task needs no more).
-
-    Returns:
-        ``(p, R, J)``: (B, 3) world positions, (B, 3, 3) ``R_world_link`` (both views of batch-last arrays)
-        and the (B, rows, n) geometric Jacobians (world-aligned, linear rows first, C-contiguous).
-    """
-    T = _frame_soa(soa, owner, offset)  # (4, 3, B)
-    p = T[3]  # (3, B)
-    n, B = chain.n_dof, soa.shape[-1]
-    # Column k: [z_k x (p - o_k); z_k] (revolute), [z_k; 0] (prismatic); zero past the owner. Written out on
-    # (k, B) rows, then transposed once to the (B, 6, n) layout of the batched products that follow.
-    pris = np.flatnonzero(chain._prismatic[:owner]) if chain._has_prismatic else None
-    Js = np.zeros((rows, n, B)) if owner < n or pris is not None else np.empty((rows, n, B))
-    z = soa[:owner, 2]  # (owner, 3, B) world joint axes
-    d = p - soa[:owner, 3]  # (owner, 3, B) joint origin -> point
-    zx, zy, zz = z[:, 0], z[:, 1], z[:, 2]
-    dx, dy, dz = d[:, 0], d[:, 1], d[:, 2]
-    lin = Js[:3, :owner]
-    np.multiply(zy, dz, out=lin[0])
-    lin[0] -= zz * dy
-    np.multiply(zz, dx, out=lin[1])
-    lin[1] -= zx * dz
-    np.multiply(zx, dy, out=lin[2])
-    lin[2] -= zy * dx
-    if rows == 6:
-        Js[3:, :owner] = z.transpose(1, 0, 2)
-    if pris is not None:  # prismatic columns: [z; 0]
-        Js[:3, pris] = z[pris].transpose(1, 0, 2)
-        Js[3:, pris] = 0.0
-    return p.T, T[:3].transpose(2, 1, 0), np.ascontiguousarray(Js.transpose(2, 0, 1))
 
 
 class Chain:
@@ -358,7 +283,7 @@ class Chain:
     def _joint_frames(self, q: np.ndarray) -> np.ndarray:
         """(..., n, 4, 4) moved frames of the actuated joints, for a float array q (..., n)."""
         if q.ndim != 1:
-            return _frames_from_soa(self._frames_soa(q.reshape(-1, self.n_dof)), q.shape[:-1])
+            return frames_from_soa(self._frames_soa(q.reshape(-1, self.n_dof)), q.shape[:-1])
         n = self.n_dof
         # All local transforms in one product: local_k = O_k + sin(q_k) O_k Z1 + (1 - cos(q_k)) O_k Z2
         # (+ q_k O_k Tz for prismatic joints), written as a linear map of [sin q, cos q (, q)].
@@ -378,33 +303,8 @@ class Chain:
         return np.array(frames)
 
     def _frames_soa(self, q: np.ndarray) -> np.ndarray:
-        """(n, 4, 3, B) moved joint frames of a batch q (B, n), batch last: ``F[k, j, i, b]`` is entry
-        (i, j) of robot b's 4 x 4 frame of joint k (its constant last row left out).
-
-        A batch: the flops dominate. T_k = (T_{k-1} O_k) Rz(q_k): the product with the constant O_k is one
-        BLAS call over the whole batch, and the joint motion mixes only columns 0 and 1 (a rotation about
-        z; a prismatic joint moves column 3 along column 2), element-wise on contiguous blocks of 3 B.
-        """
-        n, B = self.n_dof, q.shape[0]
-        qT = np.ascontiguousarray(q.T)  # (n, B)
-        c, s = _cos_sin(qT)
-        F = np.empty((n, 4, 3, B))
-        F[0] = self._O_first
-        flat = F.reshape(n, 4, 3 * B)
-        for k in range(n):
-            if k:
-                self._O_T[k].dot(flat[k - 1], out=flat[k])  # columns of T_{k-1} O_k: O_k^T @ (4, 3 B)
-            M = F[k]
-            if self._is_revolute[k]:
-                col0, col1 = M[0], M[1]
-                t = col0 * s[k]
-                col0 *= c[k]
-                col0 += col1 * s[k]  # c x + s y
-                col1 *= c[k]
-                col1 -= t  # -s x + c y
-            else:
-                M[3] += M[2] * qT[k]
-        return F
+        """(n, 4, 3, B) moved joint frames of a batch q (B, n), batch last (see ``batch_kinematics``)."""
+        return frames_soa(self, q)
 
     def point_kinematics(
         self, state: ChainState, link: int, point: np.ndarray | None = None

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fi_core.chain import Chain, ChainState, point_kinematics_soa
+from fi_core.batch_kinematics import point_kinematics_soa
+from fi_core.chain import Chain, ChainState
 from fi_core.exceptions import InvalidParameterError
 
 _MASK4 = np.array([1.0, 1.0, 1.0, 0.0])  # [p, 1] -> [p, 0]

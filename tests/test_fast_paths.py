@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 import fi_core as fc
+import robots
+from fi_core.batch_kinematics import _cos_sin
 from fi_core.filtered_inverse import integrate_scalar_single
 
 DT = 1e-3  # s
@@ -225,3 +227,114 @@ def test_dls_control_reads_the_given_manipulability_and_per_robot_thresholds():
     want = K[1].T @ np.linalg.solve(K[1] @ K[1].T + lam2 * np.eye(4), v[1])
     np.testing.assert_allclose(u[1], want, atol=1e-12)
     np.testing.assert_allclose(u[2], np.linalg.pinv(K[2]) @ v[2], atol=1e-12)  # w0 = 0: never damped
+
+
+# ------------------------------------------------------------------ fast paths against written-out references
+def naive_point_kinematics(chain, q, link, point):
+    """Pose and (6, n) Jacobian of ``point`` on ``link`` from the URDF joints one by one (Rodrigues about each
+    joint's own axis, np.cross for every column): none of the chain's precomputed constants."""
+    T = chain.T_world_base.copy()
+    axes, origins, kinds = [], [], []
+    k = 0
+    for i, joint in enumerate(chain.joints):
+        T = T @ joint.T_parent_joint
+        if joint.joint_type != "fixed":
+            axis = T[:3, :3] @ joint.axis
+            axes.append(axis)
+            origins.append(T[:3, 3].copy())
+            kinds.append(joint.joint_type)
+            motion = np.eye(4)
+            if joint.joint_type == "revolute":
+                K = fc.quaternion.skew(joint.axis)
+                motion[:3, :3] = np.eye(3) + np.sin(q[k]) * K + (1 - np.cos(q[k])) * K @ K
+            else:
+                motion[:3, 3] = q[k] * joint.axis
+            T = T @ motion
+            k += 1
+        if i + 1 == link:
+            break
+    T_link = T if link > 0 else chain.T_world_base
+    p = T_link[:3, :3] @ point + T_link[:3, 3]
+    J = np.zeros((6, chain.n_dof))
+    for k, (z, o, kind) in enumerate(zip(axes, origins, kinds, strict=True)):
+        J[:, k] = np.r_[np.cross(z, p - o), z] if kind == "revolute" else np.r_[z, 0.0, 0.0, 0.0]
+    return p, T_link[:3, :3], J
+
+
+@pytest.mark.parametrize("name", robots.available())
+def test_point_kinematics_of_every_bundled_robot_single_and_batched_equal_a_naive_reference(name):
+    chain = robots.load(name).chain
+    rng = np.random.default_rng(11)
+    Q = rng.uniform(-np.pi, np.pi, (5, chain.n_dof))
+    Q[0] = np.pi  # the half-angle tangent of the batch path is at its largest there
+    point = np.array([0.02, -0.01, 0.03])
+    for link in (len(chain.link_names) - 1, max(1, len(chain.link_names) // 2)):
+        if chain._owner[link] == 0:
+            continue
+        fast = fc.PointKinematics(chain, link, point)
+        p_b, R_b, J_b, _ = fast(Q)
+        _, _, J_b3, _ = fast(Q, rows=3)
+        np.testing.assert_array_equal(J_b3, J_b[:, :3])
+        for i, q in enumerate(Q):
+            p_ref, R_ref, J_ref = naive_point_kinematics(chain, q, link, point)
+            p, R, J, _ = fast(q)
+            for got in ((p, R, J), (p_b[i], R_b[i], J_b[i])):
+                np.testing.assert_allclose(got[0], p_ref, rtol=0, atol=1e-12)
+                np.testing.assert_allclose(got[1], R_ref, rtol=0, atol=1e-12)
+                np.testing.assert_allclose(got[2], J_ref, rtol=0, atol=1e-12)
+
+
+def test_batch_cos_sin_agree_with_numpy_to_rounding():
+    q = np.concatenate((np.random.default_rng(12).uniform(-50, 50, 10_000), [0.0, np.pi, -np.pi, np.pi / 2, 1e6]))
+    c, s = _cos_sin(q)
+    np.testing.assert_allclose(c, np.cos(q), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(s, np.sin(q), rtol=0, atol=1e-15)
+
+
+def test_batched_quaternions_near_the_identity_take_the_common_branch_and_agree():
+    rng = np.random.default_rng(13)
+    quat_d = fc.quaternion.normalize([0.9, 0.1, -0.2, 0.1])
+    small = fc.quaternion.from_axis_angle(rng.standard_normal((30, 3)), rng.uniform(0, 1.5, 30))  # w largest
+    R = fc.quaternion.as_matrix(small)
+    phi_b, e_b = fc.quaternion.signed_error(quat_d, R)
+    np.testing.assert_allclose(fc.quaternion.from_matrix(R), small * np.sign(small[:, :1]), atol=1e-15)
+    for i in range(30):
+        phi, e_o = fc.quaternion.signed_error(quat_d, R[i])
+        np.testing.assert_allclose(phi_b[i], phi, atol=1e-15)
+        np.testing.assert_allclose(e_b[i], e_o, atol=1e-15)
+
+
+@pytest.mark.parametrize("method", fc.METHODS)
+@pytest.mark.parametrize("task,axes", [("pose", (0, 1, 2)), ("position", (0, 1, 2))])
+def test_lean_single_robot_step_equals_the_general_step(method, task, axes):
+    params = fc.SimulationParams(method=method, task=task, position_axes=axes, joint_speed_limit=2.0)
+    lean = fc.Simulation(arm(), params, REFERENCE, q0=Q0)
+    general = fc.Simulation(arm(), params, REFERENCE, q0=Q0)
+    assert lean._lean
+    general._lean = False  # the general path, which batches and secondary objectives take
+    for _ in range(30):
+        a, b = lean.step(DT), general.step(DT)
+    np.testing.assert_array_equal(lean.q, general.q)
+    np.testing.assert_array_equal(lean.theta, general.theta)
+    for field in ("q", "q_dot", "u_command", "position", "rotation", "position_error", "quat", "orientation_error"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+    assert a.manipulability == b.manipulability and a.residual == b.residual
+
+
+@pytest.mark.parametrize("method", fc.METHODS)
+@pytest.mark.parametrize("batch", [False, True])
+def test_a_non_finite_step_raises_and_leaves_the_state_alone(method, batch):
+    class Exploding:
+        def sample(self, t):
+            return fc.ReferenceSample(np.full(3, 1e308), np.full(3, 1e308), np.array([1.0, 0, 0, 0]), np.zeros(3))
+
+    q0 = np.stack((Q0, Q0 + 0.01)) if batch else Q0
+    sim = fc.Simulation(arm(), fc.SimulationParams(method=method, task="pose"), REFERENCE, q0=q0)
+    sim.step(DT)
+    t, q, theta = sim.t, sim.q, sim.theta
+    sim.set_reference(Exploding())
+    with np.errstate(all="ignore"), pytest.raises(fc.NumericalError, match=r"non-finite values; state left unchanged"):
+        sim.step(DT)
+    assert sim.t == t
+    np.testing.assert_array_equal(sim.q, q)
+    np.testing.assert_array_equal(sim.theta, theta)

@@ -219,3 +219,32 @@ def signed_error(quat_desired: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, n
         axis=-1,
     )  # eq. (34)
     return np.moveaxis(q, 0, -1), e_o
+
+
+def orientation_error_batch(quat_desired: np.ndarray, R: np.ndarray) -> np.ndarray | None:
+    """e_o of eq. (34) for a batch of rotations (B, 3, 3) towards one phi_d (4,), without quaternions.
+
+    e_o is the vector part of ``phi_d * phi^{-1}`` (phi signed so that its scalar part ``phi_d . phi`` is
+    >= 0), whose rotation matrix is ``M = R_d R^T``; so ``e_o = (M_21 - M_12, M_02 - M_20, M_10 - M_01) / (4 w)``
+    with ``4 w = 2 sqrt(1 + tr M)``: one product over the batch and a few rows. Accurate while w is not
+    small: returns None when some error exceeds 120 degrees (w < 1/2), for :func:`signed_error` to handle.
+    """
+    w, x, y, z = quat_desired.tolist()
+    Rd = np.array(
+        (
+            (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+        )
+    )  # as_matrix on floats
+    Rs = R.transpose(2, 1, 0)  # Rs[l, j, b] = R[b, j, l] (a contiguous view for the batched kinematics)
+    M = Rd.dot(Rs.reshape(3, -1)).reshape(3, 3, -1)  # M[i, j, b] = (R_d R_b^T)[i, j]
+    one_tr = 1.0 + M[0, 0] + M[1, 1] + M[2, 2]  # 4 w^2
+    if not one_tr.min(initial=1.0) >= 1.0:  # some w < 1/2 (or NaN): the quaternion path
+        return None
+    inv = 0.5 / np.sqrt(one_tr)  # 1 / (4 w)
+    e_o = np.empty((R.shape[0], 3))
+    np.multiply(M[2, 1] - M[1, 2], inv, out=e_o[:, 0])
+    np.multiply(M[0, 2] - M[2, 0], inv, out=e_o[:, 1])
+    np.multiply(M[1, 0] - M[0, 1], inv, out=e_o[:, 2])
+    return e_o

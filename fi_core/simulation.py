@@ -290,7 +290,10 @@ class Simulation:
         e_p = ref.position - p
         quat = e_o = None
         if self._pose:
-            quat, e_o = quaternion.signed_error(ref.quat, R_ee)  # eq. (34)
+            # A batch: e_o straight from R_d R^T (no quaternion; the snapshot derives phi if asked).
+            e_o = quaternion.orientation_error_batch(ref.quat, R_ee) if q.ndim == 2 else None
+            if e_o is None:
+                quat, e_o = quaternion.signed_error(ref.quat, R_ee)  # eq. (34)
         K, v = task_mod.compute_task(
             prm.task, prm.position_axes, J, e_p, e_o, ref.velocity, ref.omega, self._gains
         )  # eqs. (11), (35)

@@ -338,3 +338,17 @@ def test_a_non_finite_step_raises_and_leaves_the_state_alone(method, batch):
     assert sim.t == t
     np.testing.assert_array_equal(sim.q, q)
     np.testing.assert_array_equal(sim.theta, theta)
+
+
+@pytest.mark.parametrize("spread", [0.5, 2.0, 3.1])  # rad: the largest error angle in the batch
+def test_batched_orientation_error_from_matrices_equals_the_quaternion_error(spread):
+    rng = np.random.default_rng(14)
+    quat_d = fc.quaternion.normalize([0.3, -0.5, 0.2, 0.7])
+    turn = fc.quaternion.from_axis_angle(rng.standard_normal((200, 3)), rng.uniform(0, spread, 200))
+    turn[0] = fc.quaternion.from_axis_angle([1.0, 2.0, 0.5], spread)  # the largest angle is present
+    R = fc.quaternion.as_matrix(fc.quaternion.multiply(turn, quat_d))  # errors up to ``spread``
+    e_o = fc.quaternion.orientation_error_batch(quat_d, R)
+    if spread > 2 * np.pi / 3:  # past 120 degrees the matrix path declines, for Shepperd's method
+        assert e_o is None
+        return
+    np.testing.assert_allclose(e_o, fc.quaternion.signed_error(quat_d, R)[1], rtol=0, atol=1e-15)

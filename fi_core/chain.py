@@ -12,6 +12,7 @@ linear rows first: ``[v; omega] = J @ q_dot`` for the velocity of the point itse
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -355,6 +356,10 @@ class Chain:
 
     def check_q(self, q: np.ndarray, name: str = "q") -> np.ndarray:
         """Validate a configuration (finite, trailing size ``n``) and return a float copy."""
+        if type(q) is np.ndarray and q.dtype == np.float64 and q.ndim and q.shape[-1] == self.n_dof:
+            # The common case, cheaply; anything else gets the full check, which names the problem.
+            if all(map(math.isfinite, q.tolist())) if q.ndim == 1 else np.isfinite(q).all():
+                return q.copy()
         return check_array(name, q, (self.n_dof,))
 
     def point_jacobians(

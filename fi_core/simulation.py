@@ -25,6 +25,7 @@ accepted with scalar gains.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -229,7 +230,7 @@ class Simulation:
 
     def _active_of(self, params: SimulationParams) -> np.ndarray:
         if params.joint_mask is None:
-            return np.arange(self.chain.n_dof)
+            return _all_joints(self.chain.n_dof)
         return np.flatnonzero(np.array(params.joint_mask, dtype=bool))
 
     def _theta_shape(self, params: SimulationParams) -> tuple[int, ...]:
@@ -246,10 +247,9 @@ class Simulation:
     def _plan(self) -> None:
         # Everything the hot loop derives from the parameters alone, computed once per parameter change.
         prm = self._params
-        batch = prm.batch_size is not None
 
         def per_robot(value):  # (B,) -> (B, 1) so that it scales rows of (B, m) arrays
-            return value[:, None] if batch and np.ndim(value) == 1 else value
+            return value[:, None] if isinstance(value, np.ndarray) and value.ndim == 1 else value
 
         lambda_p, lambda_o = per_robot(prm.lambda_p), per_robot(prm.lambda_o)
         self._gains = task_mod.gain_rows(prm.task, prm.position_axes, lambda_p, lambda_o)  # (m,) or (B, m)
@@ -364,7 +364,11 @@ class Simulation:
         else:
             quat, K = None, J[:3]
             v = np.array((vx + g[0] * ex, vy + g[1] * ey, vz + g[2] * ez))  # eq. (11)
-        u, theta_new = self._control(K, K, v, dt)
+        if self._scalar_single and prm.method == "fi":  # the FI, called directly (eqs. 18, 21)
+            theta_new = integrate_scalar_single(self._theta, K, prm.gamma, dt, prm.law, prm.integrator)
+            u = control.modified_control(theta_new, K, v) if prm.modified else control.plain_control(theta_new, v)
+        else:
+            u, theta_new = self._control(K, K, v, dt)
         u_command = u
         if prm.joint_speed_limit is not None:
             peak = float(np.max(np.abs(u)))
@@ -436,6 +440,14 @@ class Simulation:
             w = None if K_aug is K else control.manipulability(K)
             return control.dls_control(K_aug, v_aug, prm.dls_delta, prm.dls_w0, w), None
         return control.transpose_control(K_aug, v_aug, prm.transpose_alpha), None
+
+
+@functools.lru_cache(maxsize=64)
+def _all_joints(n: int) -> np.ndarray:
+    """(n,) read-only ``arange(n)``: the active joints without a joint mask, shared (built once per n)."""
+    out = np.arange(n)
+    out.setflags(write=False)
+    return out
 
 
 def _point_kinematics(chain: Chain, link: int, point: np.ndarray) -> PointKinematics | _GeneralKinematics:

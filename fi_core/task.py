@@ -69,6 +69,8 @@ def gain_rows(
         (m,) or (B, m): ``[Lambda_p] * 3 + [Lambda_o] * 3`` for the pose, ``[Lambda_p] * len(axes)`` otherwise.
     """
     m_p = 3 if task == "pose" else len(position_axes)
+    if not isinstance(lambda_p, np.ndarray) and not isinstance(lambda_o, np.ndarray):  # scalars: one list
+        return np.array([float(lambda_p)] * m_p + ([float(lambda_o)] * 3 if task == "pose" else []))
     rows_p = np.multiply(lambda_p, np.ones(m_p))
     if task != "pose":
         return rows_p

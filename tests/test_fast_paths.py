@@ -352,3 +352,18 @@ def test_batched_orientation_error_from_matrices_equals_the_quaternion_error(spr
         assert e_o is None
         return
     np.testing.assert_allclose(e_o, fc.quaternion.signed_error(quat_d, R)[1], rtol=0, atol=1e-15)
+
+
+def test_check_q_fast_path_still_refuses_what_the_full_check_refuses():
+    chain = arm()
+    big = np.full((2, 6), 1e300)  # finite however large, one robot or a batch
+    np.testing.assert_array_equal(chain.check_q(big), big)
+    np.testing.assert_array_equal(chain.check_q(big[0]), big[0])
+    q = chain.check_q(Q0)
+    assert q is not Q0 and np.array_equal(q, Q0)  # a copy
+    np.testing.assert_array_equal(chain.check_q(Q0.tolist()), Q0)
+    for bad in (np.r_[Q0[:5], np.nan], np.r_[Q0[:5], -np.inf], np.stack((Q0, np.r_[np.inf, Q0[1:]]))):
+        with pytest.raises(fc.InvalidParameterError, match=r"invalid q=.*expected finite values"):
+            chain.check_q(bad)
+    with pytest.raises(fc.ShapeError, match=r"q"):
+        chain.check_q(Q0[:5])

@@ -194,9 +194,9 @@ class Simulation:
 
     # ------------------------------------------------------------------ internals
     def _pose_at(self, q: np.ndarray) -> StaticPose:
-        T = self.chain.forward(q).link_frames([self.ee_index]).reshape(-1, 4, 4)[0]
-        p = T[:3, :3] @ self.ee_point + T[:3, 3]
-        return StaticPose(p, quaternion.from_matrix(T[:3, :3]))
+        # The step's own arithmetic: a simulation started on this pose sees an error of exactly zero.
+        p, R, _, _ = self._kinematics(q)
+        return StaticPose(p.reshape(-1, 3)[0], quaternion.from_matrix(R.reshape(-1, 3, 3)[0]))
 
     def _check_params(self, params: SimulationParams, q_shape: tuple[int, ...]) -> None:
         if not isinstance(params, SimulationParams):

@@ -367,3 +367,14 @@ def test_check_q_fast_path_still_refuses_what_the_full_check_refuses():
             chain.check_q(bad)
     with pytest.raises(fc.ShapeError, match=r"q"):
         chain.check_q(Q0[:5])
+
+
+@pytest.mark.parametrize("q0", [Q0, np.stack((Q0, Q0 + 0.1))])
+@pytest.mark.parametrize("task", ["pose", "position"])
+def test_a_simulation_started_on_its_own_pose_sees_exactly_zero_error(q0, task):
+    sim = fc.Simulation(arm(), fc.SimulationParams(task=task), ee_point=[0.01, 0.02, -0.03], q0=q0)
+    snap = sim.step(DT)
+    first = (slice(None),) if q0.ndim == 1 else (0,)
+    np.testing.assert_array_equal(snap.position_error[first], 0.0)
+    if task == "pose":  # a batch's orientation goes through R_d R^T: zero to rounding
+        np.testing.assert_allclose(snap.orientation_error[first], 0.0, rtol=0, atol=0 if q0.ndim == 1 else 1e-15)

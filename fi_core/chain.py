@@ -227,6 +227,10 @@ class Chain:
         self._is_revolute = tuple(bool(r) for r in revolute)  # the same as Python bools, for the batch loop
         self._prismatic = 1.0 - revolute
         self._has_prismatic = bool(np.any(self._prismatic))
+        self._build_basis(O_all, revolute)
+
+    def _build_basis(self, O_all: np.ndarray, revolute: np.ndarray) -> None:
+        """The single-robot forward kinematics' constants, from the joint frames at q = 0 (n, 4, 4)."""
         # local_k(q) = O_k @ Rz(q) = O_k + sin(q) O_k Z1 + (1 - cos(q)) O_k Z2 for revolute joints
         # (Rodrigues with Z1 = [z]x, Z2 = [z]x^2), O_k + q O_k Tz for prismatic: no product at run time.
         Z1 = np.zeros((4, 4))
@@ -235,15 +239,14 @@ class Chain:
         Tz = np.zeros((4, 4))
         Tz[2, 3] = 1.0
         r = revolute[:, None, None]
-        n = self.n_dof
+        n = len(revolute)
         O_sin, O_cos, O_lin = (O_all @ Z1) * r, (O_all @ Z2) * r, (O_all @ Tz) * (1.0 - r)
         basis = np.zeros((3 * n, n, 16))
         for k in range(n):
             basis[k, k], basis[n + k, k], basis[2 * n + k, k] = O_sin[k].ravel(), -O_cos[k].ravel(), O_lin[k].ravel()
         rows = 3 * n if self._has_prismatic else 2 * n
-        self._basis = basis[:rows].reshape(rows, 16 * n)  # (2n or 3n, 16 n)
-        self._basis0 = (O_all + O_cos).reshape(16 * n)
-        self._basis1 = np.vstack((self._basis, self._basis0))  # the same with the constant as a last row
+        # (2n + 1 or 3n + 1, 16 n) over [sin q, cos q, (q,) 1]: the last row is the constant O_k + O_k Z2.
+        self._basis1 = np.vstack((basis[:rows].reshape(rows, 16 * n), (O_all + O_cos).reshape(1, 16 * n)))
         # [q, q + pi/2, pi/2] = q @ _select + _shift, whose sine is [sin q, cos q, 1] (revolute chains).
         self._select = np.hstack((np.eye(n), np.eye(n), np.zeros((n, 1))))
         self._shift = np.concatenate((np.zeros(n), np.full(n + 1, np.pi / 2)))

@@ -2,11 +2,12 @@
 
 :class:`PointKinematics` holds, once per (chain, link, point), the constants of one controlled point. One
 call runs the chain's own forward kinematics (:meth:`Chain.forward`'s arithmetic, so that poses agree to
-the bit with :meth:`Chain.point_kinematics` and a target read from ``Chain.link_transform`` gives a zero
-error), then gets the whole (6, n) Jacobian from one product: column k, ``[z_k x (p - o_k); z_k]``, is
-linear in the outer product of the joint axis z_k with ``[o_k - p, 1]``.
+the bit with :meth:`Chain.point_kinematics`, and a simulation started on its own pose sees a zero error).
+One robot gets the whole (6, n) Jacobian from one product: column k, ``[z_k x (p - o_k); z_k]``, is linear
+in the outer product of the joint axis z_k with ``[o_k - p, 1]``. A batch runs batch last
+(``fi_core.batch_kinematics``): the cross products are written out on contiguous rows of B.
 
-Everything accepts a leading batch axis: q (n,) or (B, n).
+Everything accepts leading batch axes: q (n,), (B, n) or (..., n).
 """
 
 from __future__ import annotations

@@ -373,9 +373,7 @@ class Simulation:
         if prm.joint_speed_limit is not None:
             peak = float(np.max(np.abs(u)))
             u = u * min(1.0, prm.joint_speed_limit / max(peak, 1e-300))
-        if prm.joint_limit_clamp:
-            u = limits_mod.clamp_velocity_unchecked(prm.joint_limits, q, u, dt, self._active)
-        q_new = q + dt * u
+        q_new = q + dt * u  # (no clamp: it needs joint_limits, which take the general step)
         # One product each: a NaN or inf anywhere makes it non-finite (an overflow only costs the full check).
         if not (
             math.isfinite(q_new.dot(q_new))

@@ -25,23 +25,24 @@ IK_GAMMA = 1e6  # 1/(s m^2)
 
 
 class Kinematics:
-    """fi-demo's FK + Jacobian of the ee link origin: ``Chain.forward`` then ``Chain.point_kinematics``."""
+    """fi-demo's FK + Jacobian of the ee link origin: ``PointKinematics``, the path ``Simulation.step`` runs."""
 
     def __init__(self, robot: robots.RobotModel) -> None:
         self.chain = robot.chain
         self.ee = len(robot.chain.link_names) - 1
+        self._kinematics = fc.PointKinematics(self.chain, self.ee, np.zeros(3))
         self._out = None
 
     def compute(self, q: np.ndarray) -> None:
         """The timed part."""
-        self._out = self.chain.point_kinematics(self.chain.forward(q), self.ee)
+        self._out = self._kinematics.single(q)
 
     def pose_jacobian(self) -> tuple[np.ndarray, np.ndarray]:
         """``(T_world_ee, J)``: (4, 4) and (6, n), world-aligned, linear rows first."""
-        p, R, J_lin, J_ang = self._out
+        p, R, J, _ = self._out
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = R, p
-        return T, np.vstack((J_lin, J_ang))
+        return T, J.copy()
 
 
 def simulation(spec: LoopSpec, method: str, q0: np.ndarray | None = None) -> fc.Simulation:

@@ -42,6 +42,7 @@ Every function accepts leading batch axes: K (..., m, n), Theta (..., n, m).
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
@@ -133,18 +134,61 @@ def _eye(k: int) -> np.ndarray:
     return _constants(k).eye
 
 
-_MIN_SQUARINGS = 8  # with the degree-4 base, >= 8 squarings keep every mode exact to ~5e-11
-_THETA_MAX = 2.0  # largest ||h P|| at the scaled step (|Taylor_4(e^-x)| < 1 there, so squaring is stable)
-
-
-_MIN_SQUARINGS_BATCH = 5  # the batched path's degree-8 base
-_THETA_MAX_BATCH = 3.0
-_PHI1_COEFFICIENTS = tuple(1.0 / math.factorial(j + 1) for j in range(8))
+_MIN_SQUARINGS = 4  # with the degree-8 base, >= 4 squarings keep every mode exact to ~5e-11
+_THETA_MAX = 3.0  # largest ||h P|| at the scaled step (|T_8(-x)| <= 0.1 there: stiff modes are squashed)
+_DEGREE = 8
+_TAYLOR = tuple(1.0 / math.factorial(j) for j in range(_DEGREE + 1))  # e^x = sum_j x^j / j!
+_PHI1_COEFFICIENTS = tuple(1.0 / math.factorial(j + 1) for j in range(_DEGREE))  # phi1(x) = sum x^j/(j+1)!
 
 
 def _squarings(y: float) -> int:
     """Squarings for the stiffest mode ``y = c ||K||_F^2`` (see the module docstring)."""
     return max(_MIN_SQUARINGS, math.ceil(math.log2(y / _THETA_MAX)) if y > _THETA_MAX else 0)
+
+
+class _Workspace:
+    """Preallocated buffers of the single-robot exponential for blocks of size k (one set per thread).
+
+    ``powers`` stacks ``[I; X; X^2; ...; X^8]`` (9k, k) so that each doubling ``[X^(j+1); ..; X^2j] =
+    [X; ..; X^j] X^j`` is one product written in place, and ``[T_8(X)^T | phi_8(X)^T] = powers^T C`` is one
+    more (C holds the Taylor coefficients times I). ``top`` is the top (k, 2k) of ``augmented_t``, the
+    transpose ``[[F^T, G^T], [0, I]]`` of the augmented exponential, which is what the squarings square.
+    """
+
+    __slots__ = ("augmented_t", "coefficients", "high", "low", "powers_t", "top", "x", "x2", "x4")
+
+    def __init__(self, k: int) -> None:
+        powers = np.zeros((9 * k, k))
+        powers[:k] = np.eye(k)
+        self.powers_t = powers.T
+        self.x, self.x2, self.x4 = powers[k : 2 * k], powers[2 * k : 3 * k], powers[4 * k : 5 * k]
+        self.low, self.high = powers[k : 5 * k], powers[5 * k :]  # [X..X^4] and [X^5..X^8]
+        self.coefficients = np.zeros((9 * k, 2 * k))
+        for j in range(_DEGREE + 1):
+            self.coefficients[j * k : (j + 1) * k, :k] = _TAYLOR[j] * np.eye(k)
+            if j < _DEGREE:
+                self.coefficients[j * k : (j + 1) * k, k:] = _PHI1_COEFFICIENTS[j] * np.eye(k)
+        self.augmented_t = np.zeros((2 * k, 2 * k))
+        self.augmented_t[k:, k:] = np.eye(k)
+        self.top = self.augmented_t[:k]
+
+
+_LOCAL = threading.local()  # one _Workspace per block size and per thread (several simulations may run)
+
+
+def _workspace(k: int) -> _Workspace:
+    spaces = getattr(_LOCAL, "spaces", None)
+    if spaces is None:
+        spaces = _LOCAL.spaces = {}
+    found = spaces.get(k)
+    if found is None:
+        found = spaces[k] = _Workspace(k)
+        _constants(k)
+    return found
+
+
+_MIN_SQUARINGS_BATCH = 5  # the batched path's degree-8 base
+_THETA_MAX_BATCH = 3.0
 
 
 def _exp_blocks(P: np.ndarray, c: float | np.ndarray, y: float) -> tuple[np.ndarray, np.ndarray]:
@@ -154,20 +198,8 @@ def _exp_blocks(P: np.ndarray, c: float | np.ndarray, y: float) -> tuple[np.ndar
     stiffness ``c ||P||`` of every element (it fixes the common number of squarings).
     """
     k = P.shape[-1]
-    s = _squarings(y)
+    s = max(8, math.ceil(math.log2(y / 2.0)) if y > 2.0 else 0)
     cst = _constants(k)
-    if P.ndim == 2:  # the single-robot hot path: few calls (each costs more than its flops on tiny matrices)
-        # Horner on the augmented A = [[X, 0], [h I, 0]], X = -h P: its degree-4 Taylor polynomial is
-        # [[T4(X), 0], [h phi1_3(X), I]] (A^j = [[X^j, 0], [h X^(j-1), 0]]), built in 8 (2k x 2k) calls.
-        h = math.ldexp(c, -s)
-        A = cst.augmented.copy()  # [[0, 0], [-I, 0]]
-        A[:k, :k] = P
-        A *= -h
-        eye = cst.eye2k
-        M = A.dot(A.dot(A.dot(A * (1.0 / 24.0) + cst.eye2k6) + cst.eye2k2) + eye) + eye
-        for _ in range(s):
-            M = M.dot(M)  # M(2h) = M(h)^2: F <- F^2, G <- G (I + F)
-        return M[:k, :k], M[k:, :k]
     if k > 4:
         return _exp_blocks_large(P, c, y, cst)
     # A small batch of blocks: square only the non-trivial blocks, stacked [F; G]: [F; G] @ F = [F^2; G F],
@@ -287,7 +319,8 @@ def integrate_scalar_single(
         theta: (n, m) float array. K: (m, n) float array. gamma: > 0. dt: > 0. law, integrator: valid names.
     """
     c = gamma * dt
-    y = c * float(np.vdot(K, K))  # ||K||_F^2 >= sigma_max^2: a cheap, safe bound on the stiffness
+    flat = K.ravel("K")  # a view whatever K's memory order (np.vdot would copy a Fortran-ordered K)
+    y = c * float(flat.dot(flat))  # ||K||_F^2 >= sigma_max^2: a cheap, safe bound on the stiffness
     if y <= EULER_THRESHOLD and integrator == "auto":  # one Euler step: Theta - gamma dt (law's term)
         Kt = K.T
         if law == "composite":  # K^T S_r + S_l K^T, eq. (18)
@@ -362,26 +395,70 @@ def _exact_batch(theta: np.ndarray, K: np.ndarray, c: float | np.ndarray, y: flo
 
 
 def _exact_single(theta: np.ndarray, K: np.ndarray, c: float, y: float, law: str) -> np.ndarray:
-    # The formulas of _exact_batch for one (m, n) matrix, with ndarray.dot (the hot path).
+    """The closed forms of :func:`_exact_batch` for one (m, n) matrix, in few calls (the hot path).
+
+    With ``Kh = -h K`` (``h = c / 2^s``), ``X = -h P`` is one product, and ``G = h Gs`` where ``Gs`` is
+    the lower-left block of the exponential of ``[[X, 0], [I, 0]]`` (similar to the module docstring's
+    augmented matrix by ``diag(I, h I)``, so its squarings are the same): ``K^T G = -Kh^T Gs``.
+    """
     m, n = K.shape
-    Kt = K.T
+    k = n if m > n else m
+    s = math.frexp(y * (1.0 / _THETA_MAX))[1]  # >= ceil(log2(y / theta_max)), one more on exact powers of 2
+    if s < _MIN_SQUARINGS:
+        s = _MIN_SQUARINGS
+    h = math.ldexp(c, -s)
+    try:
+        ws = _LOCAL.spaces[k]
+    except (AttributeError, KeyError):
+        ws = _workspace(k)
+    Kh = K * -h
     if m <= n:
-        F, G = _exp_blocks(K.dot(Kt), c, y)
-        eye = _CONSTANTS[m].eye
-        if law == "right":
-            return theta - Kt.dot(G).dot(K.dot(theta) - eye)
-        if law == "left":
-            return theta.dot(F) + Kt.dot(G)
-        theta_F = theta.dot(F)
-        return theta_F - Kt.dot(G.dot(K.dot(theta_F) - F - eye))
-    F, G = _exp_blocks(Kt.dot(K), c, y)
-    eye = _CONSTANTS[n].eye
-    if law == "right":
-        return F.dot(theta) + G.dot(Kt)
-    if law == "left":
-        return theta - (theta.dot(K) - eye).dot(G.dot(Kt))
-    F_theta = F.dot(theta)
-    return F_theta - (F_theta.dot(K) - F - eye).dot(G).dot(Kt)
+        np.dot(Kh, K.T, out=ws.x)  # X = -h K K^T
+    else:
+        np.dot(Kh.T, K, out=ws.x)  # X = -h K^T K
+    np.dot(ws.x, ws.x, out=ws.x2)
+    np.dot(ws.low[: 2 * k], ws.x2, out=ws.low[2 * k :])  # [X^3; X^4] = [X; X^2] X^2
+    np.dot(ws.low, ws.x4, out=ws.high)  # [X^5; ..; X^8] = [X; ..; X^4] X^4
+    np.dot(ws.powers_t, ws.coefficients, out=ws.top)  # [T_8(X)^T | phi_8(X)^T], the scaled step
+    M = ws.augmented_t
+    for _ in range(s - 1):
+        M = M.dot(M)  # M(2h) = M(h)^2: F <- F^2, Gs <- Gs (I + F) (transposed)
+    # The last squaring only for the first block column of the untransposed M, [F; Gs] = M^T (M[:k])^T:
+    # (2k, k) C-ordered, so that F and Gs are contiguous (products would copy strided blocks).
+    FG = M.T.dot(M[:k].T)
+    F, Gs = FG[:k], FG[k:]
+    eye = _CONSTANTS[k].eye
+    if m <= n:
+        if law == "right":  # Theta - K^T G (K Theta - I)
+            Z = K.dot(theta)
+            Z -= eye
+            out = Kh.T.dot(Gs.dot(Z))
+            out += theta
+            return out
+        if law == "left":  # Theta F + K^T G
+            return theta.dot(F) - Kh.T.dot(Gs)
+        theta_F = theta.dot(F)  # Theta F - K^T G (K Theta F - F - I)
+        Z = K.dot(theta_F)
+        Z -= F
+        Z -= eye
+        out = Kh.T.dot(Gs.dot(Z))
+        out += theta_F
+        return out
+    if law == "right":  # F Theta + G K^T
+        return F.dot(theta) - Gs.dot(Kh.T)
+    if law == "left":  # Theta - (Theta K - I) G K^T
+        Z = theta.dot(K)
+        Z -= eye
+        out = Z.dot(Gs).dot(Kh.T)
+        out += theta
+        return out
+    F_theta = F.dot(theta)  # F Theta - (F Theta K - F - I) G K^T
+    Z = F_theta.dot(K)
+    Z -= F
+    Z -= eye
+    out = Z.dot(Gs).dot(Kh.T)
+    out += F_theta
+    return out
 
 
 def _euler(theta, K, gamma, dt, law, n_sub):

@@ -136,6 +136,7 @@ def _eye(k: int) -> np.ndarray:
 
 _MIN_SQUARINGS = 4  # with the degree-8 base, >= 4 squarings keep every mode exact to ~5e-11
 _THETA_MAX = 3.0  # largest ||h P|| at the scaled step (|T_8(-x)| <= 0.1 there: stiff modes are squashed)
+_INV_THETA_MAX = 1.0 / _THETA_MAX
 _DEGREE = 8
 _TAYLOR = tuple(1.0 / math.factorial(j) for j in range(_DEGREE + 1))  # e^x = sum_j x^j / j!
 _PHI1_COEFFICIENTS = tuple(1.0 / math.factorial(j + 1) for j in range(_DEGREE))  # phi1(x) = sum x^j/(j+1)!
@@ -147,43 +148,57 @@ def _squarings(y: float) -> int:
 
 
 class _Workspace:
-    """Preallocated buffers of the single-robot exponential for blocks of size k (one set per thread).
+    """Preallocated buffers of the single-robot exact step for K of shape (m, n) (one set per thread).
 
-    ``powers`` stacks ``[I; X; X^2; ...; X^8]`` (9k, k) so that each doubling ``[X^(j+1); ..; X^2j] =
-    [X; ..; X^j] X^j`` is one product written in place, and ``[T_8(X)^T | phi_8(X)^T] = powers^T C`` is one
-    more (C holds the Taylor coefficients times I). ``top`` is the top (k, 2k) of ``augmented_t``, the
-    transpose ``[[F^T, G^T], [0, I]]`` of the augmented exponential, which is what the squarings square.
+    ``powers`` stacks ``[I; X; X^2; ...; X^8]`` (9k, k), k = min(m, n), so that each doubling
+    ``[X^(j+1); ..; X^2j] = [X; ..; X^j] X^j`` is one product written in place, and ``[T_8(X)^T |
+    phi_8(X)^T] = powers^T C`` is one more (C holds the Taylor coefficients times I). ``top`` is the top
+    (k, 2k) of ``augmented_t``, the transpose ``[[F^T, G^T], [0, I]]`` of the augmented exponential, which
+    the squarings square (ping-pong between two buffers). Every product writes into these buffers with
+    ``ndarray.dot(b, out)``, the cheapest call on small matrices; only the returned Theta is a new array.
     """
 
-    __slots__ = ("augmented_t", "coefficients", "high", "low", "powers_t", "top", "x", "x2", "x4")
+    __slots__ = (
+        *("coefficients", "eye", "f", "fg", "gs", "high", "low", "low12", "low34", "powers_t", "squares"),
+        *("tf", "top", "w", "x", "x2", "x4", "z"),
+    )
 
-    def __init__(self, k: int) -> None:
+    def __init__(self, m: int, n: int) -> None:
+        k = min(m, n)
         powers = np.zeros((9 * k, k))
         powers[:k] = np.eye(k)
         self.powers_t = powers.T
         self.x, self.x2, self.x4 = powers[k : 2 * k], powers[2 * k : 3 * k], powers[4 * k : 5 * k]
         self.low, self.high = powers[k : 5 * k], powers[5 * k :]  # [X..X^4] and [X^5..X^8]
+        self.low12, self.low34 = powers[k : 3 * k], powers[3 * k : 5 * k]  # [X; X^2] and [X^3; X^4]
+        self.eye = _constants(k).eye
         self.coefficients = np.zeros((9 * k, 2 * k))
         for j in range(_DEGREE + 1):
             self.coefficients[j * k : (j + 1) * k, :k] = _TAYLOR[j] * np.eye(k)
             if j < _DEGREE:
                 self.coefficients[j * k : (j + 1) * k, k:] = _PHI1_COEFFICIENTS[j] * np.eye(k)
-        self.augmented_t = np.zeros((2 * k, 2 * k))
-        self.augmented_t[k:, k:] = np.eye(k)
-        self.top = self.augmented_t[:k]
+        self.squares = []  # (M, M^T, M[:k]^T) for the start matrix and the two ping-pong buffers
+        for _ in range(3):
+            M = np.zeros((2 * k, 2 * k))
+            M[k:, k:] = np.eye(k)
+            self.squares.append((M, M.T, M[:k].T))
+        self.top = self.squares[0][0][:k]
+        self.fg = np.empty((2 * k, k))  # [F; G / h] after the last squaring
+        self.f, self.gs = self.fg[:k], self.fg[k:]
+        self.tf = np.empty((n, m))  # Theta F (m <= n) or F Theta (m > n)
+        self.z, self.w = np.empty((k, k)), np.empty((k, k))
 
 
-_LOCAL = threading.local()  # one _Workspace per block size and per thread (several simulations may run)
+_LOCAL = threading.local()  # one _Workspace per shape of K and per thread (several simulations may run)
 
 
-def _workspace(k: int) -> _Workspace:
+def _workspace(shape: tuple[int, int]) -> _Workspace:
     spaces = getattr(_LOCAL, "spaces", None)
     if spaces is None:
         spaces = _LOCAL.spaces = {}
-    found = spaces.get(k)
+    found = spaces.get(shape)
     if found is None:
-        found = spaces[k] = _Workspace(k)
-        _constants(k)
+        found = spaces[shape] = _Workspace(*shape)
     return found
 
 
@@ -401,62 +416,63 @@ def _exact_single(theta: np.ndarray, K: np.ndarray, c: float, y: float, law: str
     the lower-left block of the exponential of ``[[X, 0], [I, 0]]`` (similar to the module docstring's
     augmented matrix by ``diag(I, h I)``, so its squarings are the same): ``K^T G = -Kh^T Gs``.
     """
-    m, n = K.shape
-    k = n if m > n else m
-    s = math.frexp(y * (1.0 / _THETA_MAX))[1]  # >= ceil(log2(y / theta_max)), one more on exact powers of 2
+    shape = K.shape
+    m, n = shape
+    s = math.frexp(y * _INV_THETA_MAX)[1]  # >= ceil(log2(y / theta_max)), one more on exact powers of 2
     if s < _MIN_SQUARINGS:
         s = _MIN_SQUARINGS
-    h = math.ldexp(c, -s)
+    Kh = K * -math.ldexp(c, -s)
     try:
-        ws = _LOCAL.spaces[k]
+        ws = _LOCAL.spaces[shape]
     except (AttributeError, KeyError):
-        ws = _workspace(k)
-    Kh = K * -h
+        ws = _workspace(shape)
     if m <= n:
-        np.dot(Kh, K.T, out=ws.x)  # X = -h K K^T
+        Kh.dot(K.T, ws.x)  # X = -h K K^T
     else:
-        np.dot(Kh.T, K, out=ws.x)  # X = -h K^T K
-    np.dot(ws.x, ws.x, out=ws.x2)
-    np.dot(ws.low[: 2 * k], ws.x2, out=ws.low[2 * k :])  # [X^3; X^4] = [X; X^2] X^2
-    np.dot(ws.low, ws.x4, out=ws.high)  # [X^5; ..; X^8] = [X; ..; X^4] X^4
-    np.dot(ws.powers_t, ws.coefficients, out=ws.top)  # [T_8(X)^T | phi_8(X)^T], the scaled step
-    M = ws.augmented_t
-    for _ in range(s - 1):
-        M = M.dot(M)  # M(2h) = M(h)^2: F <- F^2, Gs <- Gs (I + F) (transposed)
+        Kh.T.dot(K, ws.x)  # X = -h K^T K
+    ws.x.dot(ws.x, ws.x2)
+    ws.low12.dot(ws.x2, ws.low34)  # [X^3; X^4] = [X; X^2] X^2
+    ws.low.dot(ws.x4, ws.high)  # [X^5; ..; X^8] = [X; ..; X^4] X^4
+    ws.powers_t.dot(ws.coefficients, ws.top)  # [T_8(X)^T | phi_8(X)^T]: the scaled step, transposed
+    squares = ws.squares
+    M, M_t, top_t = squares[0]
+    for i in range(s - 1):
+        nxt = squares[1 + (i & 1)]
+        M.dot(M, nxt[0])  # M(2h) = M(h)^2: F <- F^2, Gs <- Gs (I + F) (transposed)
+        M, M_t, top_t = nxt
     # The last squaring only for the first block column of the untransposed M, [F; Gs] = M^T (M[:k])^T:
     # (2k, k) C-ordered, so that F and Gs are contiguous (products would copy strided blocks).
-    FG = M.T.dot(M[:k].T)
-    F, Gs = FG[:k], FG[k:]
-    eye = _CONSTANTS[k].eye
+    M_t.dot(top_t, ws.fg)
+    F, Gs, eye = ws.f, ws.gs, ws.eye
     if m <= n:
         if law == "right":  # Theta - K^T G (K Theta - I)
-            Z = K.dot(theta)
+            Z = K.dot(theta, ws.z)
             Z -= eye
-            out = Kh.T.dot(Gs.dot(Z))
+            out = Kh.T.dot(Gs.dot(Z, ws.w))
             out += theta
             return out
         if law == "left":  # Theta F + K^T G
             return theta.dot(F) - Kh.T.dot(Gs)
-        theta_F = theta.dot(F)  # Theta F - K^T G (K Theta F - F - I)
-        Z = K.dot(theta_F)
+        theta_F = theta.dot(F, ws.tf)  # Theta F - K^T G (K Theta F - F - I)
+        Z = K.dot(theta_F, ws.z)
         Z -= F
         Z -= eye
-        out = Kh.T.dot(Gs.dot(Z))
+        out = Kh.T.dot(Gs.dot(Z, ws.w))
         out += theta_F
         return out
     if law == "right":  # F Theta + G K^T
         return F.dot(theta) - Gs.dot(Kh.T)
     if law == "left":  # Theta - (Theta K - I) G K^T
-        Z = theta.dot(K)
+        Z = theta.dot(K, ws.z)
         Z -= eye
-        out = Z.dot(Gs).dot(Kh.T)
+        out = Z.dot(Gs, ws.w).dot(Kh.T)
         out += theta
         return out
-    F_theta = F.dot(theta)  # F Theta - (F Theta K - F - I) G K^T
-    Z = F_theta.dot(K)
+    F_theta = F.dot(theta, ws.tf)  # F Theta - (F Theta K - F - I) G K^T
+    Z = F_theta.dot(K, ws.z)
     Z -= F
     Z -= eye
-    out = Z.dot(Gs).dot(Kh.T)
+    out = Z.dot(Gs, ws.w).dot(Kh.T)
     out += F_theta
     return out
 

@@ -42,10 +42,10 @@ Every function accepts leading batch axes: K (..., m, n), Theta (..., n, m).
 from __future__ import annotations
 
 import math
-import threading
 
 import numpy as np
 
+from fi_core.exact_step import exact_batch, exact_single, eye
 from fi_core.exceptions import InvalidParameterError, NumericalError, ShapeError
 from fi_core.validation import check_array, check_choice, check_gain, check_scalar
 
@@ -99,159 +99,6 @@ def _theta_dot(theta: np.ndarray, K: np.ndarray, gamma: float | np.ndarray, law:
     else:
         term = Kt @ (K @ theta) + theta @ (K @ Kt) - 2.0 * Kt
     return -(gamma @ term if _is_matrix(gamma) else gamma * term)
-
-
-class _Constants:
-    """Read-only identity matrices of sizes k and 2k and the augmented template (built once per k)."""
-
-    __slots__ = ("augmented", "eye", "eye2", "eye2k", "eye2k2", "eye2k6", "eye6")
-
-    def __init__(self, k: int) -> None:
-        self.eye = np.eye(k)
-        self.eye2 = self.eye / 2.0
-        self.eye6 = self.eye / 6.0
-        self.eye2k = np.eye(2 * k)
-        self.eye2k2 = self.eye2k / 2.0
-        self.eye2k6 = self.eye2k / 6.0
-        self.augmented = np.zeros((2 * k, 2 * k))  # [[P, 0], [-I, 0]] once P is written in, times -h
-        self.augmented[k:, :k] = -self.eye
-        for a in (self.eye, self.eye2, self.eye6, self.eye2k, self.eye2k2, self.eye2k6, self.augmented):
-            a.setflags(write=False)
-
-
-_CONSTANTS: dict[int, _Constants] = {}
-
-
-def _constants(k: int) -> _Constants:
-    # Cached: building them costs as much as a small product in the hot loop.
-    found = _CONSTANTS.get(k)
-    if found is None:
-        found = _CONSTANTS[k] = _Constants(k)
-    return found
-
-
-def _eye(k: int) -> np.ndarray:
-    return _constants(k).eye
-
-
-_MIN_SQUARINGS = 4  # with the degree-8 base, >= 4 squarings keep every mode exact to ~5e-11
-_THETA_MAX = 3.0  # largest ||h P|| at the scaled step (|T_8(-x)| <= 0.1 there: stiff modes are squashed)
-_INV_THETA_MAX = 1.0 / _THETA_MAX
-_DEGREE = 8
-_TAYLOR = tuple(1.0 / math.factorial(j) for j in range(_DEGREE + 1))  # e^x = sum_j x^j / j!
-_PHI1_COEFFICIENTS = tuple(1.0 / math.factorial(j + 1) for j in range(_DEGREE))  # phi1(x) = sum x^j/(j+1)!
-
-
-def _squarings(y: float) -> int:
-    """Squarings for the stiffest mode ``y = c ||K||_F^2`` (see the module docstring)."""
-    return max(_MIN_SQUARINGS, math.ceil(math.log2(y / _THETA_MAX)) if y > _THETA_MAX else 0)
-
-
-class _Workspace:
-    """Preallocated buffers of the single-robot exact step for K of shape (m, n) (one set per thread).
-
-    ``powers`` stacks ``[I; X; X^2; ...; X^8]`` (9k, k), k = min(m, n), so that each doubling
-    ``[X^(j+1); ..; X^2j] = [X; ..; X^j] X^j`` is one product written in place, and ``[T_8(X)^T |
-    phi_8(X)^T] = powers^T C`` is one more (C holds the Taylor coefficients times I). ``top`` is the top
-    (k, 2k) of ``augmented_t``, the transpose ``[[F^T, G^T], [0, I]]`` of the augmented exponential, which
-    the squarings square (ping-pong between two buffers). Every product writes into these buffers with
-    ``ndarray.dot(b, out)``, the cheapest call on small matrices; only the returned Theta is a new array.
-    """
-
-    __slots__ = (
-        *("coefficients", "eye", "f", "fg", "gs", "high", "low", "low12", "low34", "powers_t", "squares"),
-        *("tf", "top", "w", "x", "x2", "x4", "z"),
-    )
-
-    def __init__(self, m: int, n: int) -> None:
-        k = min(m, n)
-        powers = np.zeros((9 * k, k))
-        powers[:k] = np.eye(k)
-        self.powers_t = powers.T
-        self.x, self.x2, self.x4 = powers[k : 2 * k], powers[2 * k : 3 * k], powers[4 * k : 5 * k]
-        self.low, self.high = powers[k : 5 * k], powers[5 * k :]  # [X..X^4] and [X^5..X^8]
-        self.low12, self.low34 = powers[k : 3 * k], powers[3 * k : 5 * k]  # [X; X^2] and [X^3; X^4]
-        self.eye = _constants(k).eye
-        self.coefficients = np.zeros((9 * k, 2 * k))
-        for j in range(_DEGREE + 1):
-            self.coefficients[j * k : (j + 1) * k, :k] = _TAYLOR[j] * np.eye(k)
-            if j < _DEGREE:
-                self.coefficients[j * k : (j + 1) * k, k:] = _PHI1_COEFFICIENTS[j] * np.eye(k)
-        self.squares = []  # (M, M^T, M[:k]^T) for the start matrix and the two ping-pong buffers
-        for _ in range(3):
-            M = np.zeros((2 * k, 2 * k))
-            M[k:, k:] = np.eye(k)
-            self.squares.append((M, M.T, M[:k].T))
-        self.top = self.squares[0][0][:k]
-        self.fg = np.empty((2 * k, k))  # [F; G / h] after the last squaring
-        self.f, self.gs = self.fg[:k], self.fg[k:]
-        self.tf = np.empty((n, m))  # Theta F (m <= n) or F Theta (m > n)
-        self.z, self.w = np.empty((k, k)), np.empty((k, k))
-
-
-_LOCAL = threading.local()  # one _Workspace per shape of K and per thread (several simulations may run)
-
-
-def _workspace(shape: tuple[int, int]) -> _Workspace:
-    spaces = getattr(_LOCAL, "spaces", None)
-    if spaces is None:
-        spaces = _LOCAL.spaces = {}
-    found = spaces.get(shape)
-    if found is None:
-        found = spaces[shape] = _Workspace(*shape)
-    return found
-
-
-_MIN_SQUARINGS_BATCH = 5  # the batched path's degree-8 base
-_THETA_MAX_BATCH = 3.0
-
-
-def _exp_blocks(P: np.ndarray, c: float | np.ndarray, y: float) -> tuple[np.ndarray, np.ndarray]:
-    """``F = exp(-c P)`` and ``G = c phi1(-c P)`` for symmetric PSD P (..., k, k), see the module docstring.
-
-    ``c`` is a scalar or, over a batch, an array (...) of per-element ``gamma dt``; ``y`` bounds the
-    stiffness ``c ||P||`` of every element (it fixes the common number of squarings).
-    """
-    k = P.shape[-1]
-    s = max(8, math.ceil(math.log2(y / 2.0)) if y > 2.0 else 0)
-    cst = _constants(k)
-    if k > 4:
-        return _exp_blocks_large(P, c, y, cst)
-    # A small batch of blocks: square only the non-trivial blocks, stacked [F; G]: [F; G] @ F = [F^2; G F],
-    # then G += G F (a third of the flops of the full (2k, 2k) square).
-    h = np.ldexp(np.asarray(c, dtype=float), -s)[..., None, None]  # (..., 1, 1) or a scalar
-    X = P * -h
-    phi = X @ (X @ (X * (1.0 / 24.0) + cst.eye6) + cst.eye2) + cst.eye
-    FG = np.concatenate((X @ phi + cst.eye, phi * h), axis=-2)
-    for _ in range(s):
-        nxt = FG @ FG[..., :k, :]
-        nxt[..., k:, :] += FG[..., k:, :]
-        FG = nxt
-    return FG[..., :k, :], FG[..., k:, :]
-
-
-def _exp_blocks_large(P: np.ndarray, c: float | np.ndarray, y: float, cst: _Constants) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_exp_blocks` for a batch of larger blocks (k > 4), where products cost more than elementwise ops.
-
-    A degree-8 base (Paterson-Stockmeyer: 5 products) allows a larger scaled step, ``||h P|| <= 3``, so that
-    5 squarings suffice up to a stiffness of 96 (3 fewer than the degree-4 base; the same scalar error
-    analysis gives 7e-12); each squaring is two contiguous products.
-    """
-    s = max(_MIN_SQUARINGS_BATCH, math.ceil(math.log2(y / _THETA_MAX_BATCH)) if y > _THETA_MAX_BATCH else 0)
-    h = np.ldexp(np.asarray(c, dtype=float), -s)[..., None, None]  # (..., 1, 1) or a scalar
-    X = P * -h
-    X2 = X @ X
-    X3 = X2 @ X
-    X4 = X2 @ X2
-    a = _PHI1_COEFFICIENTS  # phi1(x) = sum_j x^j / (j + 1)!, j = 0..7
-    low = X * a[1] + X2 * a[2] + X3 * a[3] + cst.eye
-    high = X * a[5] + X2 * a[6] + X3 * a[7] + cst.eye * a[4]
-    phi = low + X4 @ high
-    F, G = X @ phi + cst.eye, phi * h
-    for _ in range(s):
-        G = G @ F + G  # G(2h) = G(h) (I + F(h))
-        F = F @ F
-    return F, G
 
 
 def _gain_array(gamma: np.ndarray, batch: tuple[int, ...]) -> np.ndarray:
@@ -315,7 +162,7 @@ def integrate_theta(
         return _euler(theta, K, gamma_e, dt, law, 1)
     if integrator == "euler":
         return _euler(theta, K, gamma_e, dt, law, _euler_substeps(integrator, y))
-    exact = _exact_batch(theta, K, c, y, law)
+    exact = exact_batch(theta, K, c, y, law)
     if integrator == "auto":
         # Each element takes the step a single robot would take: one Euler step where its own stiffness
         # is below the threshold (so that a batch equals the robots run one by one).
@@ -339,8 +186,8 @@ def integrate_scalar_single(
     if y <= EULER_THRESHOLD and integrator == "auto":  # one Euler step: Theta - gamma dt (law's term)
         Kt = K.T
         if law == "composite":  # K^T S_r + S_l K^T, eq. (18)
-            S_r = K.dot(theta) - _constants(K.shape[0]).eye
-            S_l = theta.dot(K) - _constants(K.shape[1]).eye
+            S_r = K.dot(theta) - eye(K.shape[0])
+            S_l = theta.dot(K) - eye(K.shape[1])
             return theta - c * (Kt.dot(S_r) + S_l.dot(Kt))
         return theta + dt * _theta_dot(theta, K, gamma, law)
     if not y <= MAX_STIFFNESS:  # too stiff, or NaN / inf somewhere in K (y is then NaN or inf)
@@ -349,7 +196,7 @@ def integrate_scalar_single(
         _check_stiffness(gamma, y)
     if integrator == "euler":
         return _euler(theta, K, gamma, dt, law, _euler_substeps(integrator, y))
-    return _exact_single(theta, K, c, y, law)
+    return exact_single(theta, K, c, y, law)
 
 
 def _check_stiffness(gamma, y: float) -> None:
@@ -383,98 +230,6 @@ def _matrix_gain(theta, K, gamma, dt, law, bound):
             "or a scalar gain (exact at any stiffness)",
         )
     return _euler(theta, K, gamma, dt, law, n_sub)
-
-
-def _exact_batch(theta: np.ndarray, K: np.ndarray, c: float | np.ndarray, y: float, law: str) -> np.ndarray:
-    # The closed forms of the module docstring, with @ over the batch axes.
-    m, n = K.shape[-2], K.shape[-1]
-    Kt = K.swapaxes(-1, -2)
-    if min(m, n) > 4:
-        Kt = np.ascontiguousarray(Kt)  # read by several products of larger blocks: contiguous once
-    if m <= n:  # functions of K K^T, (..., m, m)
-        F, G = _exp_blocks(K @ Kt, c, y)
-        if law == "right":
-            return theta - (Kt @ G) @ (K @ theta - _eye(m))
-        if law == "left":
-            return theta @ F + Kt @ G
-        theta_F = theta @ F
-        return theta_F - Kt @ (G @ (K @ theta_F - F - _eye(m)))
-    # m > n: the same formulas written with functions of K^T K, (..., n, n).
-    F, G = _exp_blocks(Kt @ K, c, y)
-    if law == "right":
-        return F @ theta + G @ Kt
-    if law == "left":
-        return theta - (theta @ K - _eye(n)) @ (G @ Kt)
-    F_theta = F @ theta
-    return F_theta - ((F_theta @ K - F - _eye(n)) @ G) @ Kt
-
-
-def _exact_single(theta: np.ndarray, K: np.ndarray, c: float, y: float, law: str) -> np.ndarray:
-    """The closed forms of :func:`_exact_batch` for one (m, n) matrix, in few calls (the hot path).
-
-    With ``Kh = -h K`` (``h = c / 2^s``), ``X = -h P`` is one product, and ``G = h Gs`` where ``Gs`` is
-    the lower-left block of the exponential of ``[[X, 0], [I, 0]]`` (similar to the module docstring's
-    augmented matrix by ``diag(I, h I)``, so its squarings are the same): ``K^T G = -Kh^T Gs``.
-    """
-    shape = K.shape
-    m, n = shape
-    s = math.frexp(y * _INV_THETA_MAX)[1]  # >= ceil(log2(y / theta_max)), one more on exact powers of 2
-    if s < _MIN_SQUARINGS:
-        s = _MIN_SQUARINGS
-    Kh = K * -math.ldexp(c, -s)
-    try:
-        ws = _LOCAL.spaces[shape]
-    except (AttributeError, KeyError):
-        ws = _workspace(shape)
-    if m <= n:
-        Kh.dot(K.T, ws.x)  # X = -h K K^T
-    else:
-        Kh.T.dot(K, ws.x)  # X = -h K^T K
-    ws.x.dot(ws.x, ws.x2)
-    ws.low12.dot(ws.x2, ws.low34)  # [X^3; X^4] = [X; X^2] X^2
-    ws.low.dot(ws.x4, ws.high)  # [X^5; ..; X^8] = [X; ..; X^4] X^4
-    ws.powers_t.dot(ws.coefficients, ws.top)  # [T_8(X)^T | phi_8(X)^T]: the scaled step, transposed
-    squares = ws.squares
-    M, M_t, top_t = squares[0]
-    for i in range(s - 1):
-        nxt = squares[1 + (i & 1)]
-        M.dot(M, nxt[0])  # M(2h) = M(h)^2: F <- F^2, Gs <- Gs (I + F) (transposed)
-        M, M_t, top_t = nxt
-    # The last squaring only for the first block column of the untransposed M, [F; Gs] = M^T (M[:k])^T:
-    # (2k, k) C-ordered, so that F and Gs are contiguous (products would copy strided blocks).
-    M_t.dot(top_t, ws.fg)
-    F, Gs, eye = ws.f, ws.gs, ws.eye
-    if m <= n:
-        if law == "right":  # Theta - K^T G (K Theta - I)
-            Z = K.dot(theta, ws.z)
-            Z -= eye
-            out = Kh.T.dot(Gs.dot(Z, ws.w))
-            out += theta
-            return out
-        if law == "left":  # Theta F + K^T G
-            return theta.dot(F) - Kh.T.dot(Gs)
-        theta_F = theta.dot(F, ws.tf)  # Theta F - K^T G (K Theta F - F - I)
-        Z = K.dot(theta_F, ws.z)
-        Z -= F
-        Z -= eye
-        out = Kh.T.dot(Gs.dot(Z, ws.w))
-        out += theta_F
-        return out
-    if law == "right":  # F Theta + G K^T
-        return F.dot(theta) - Gs.dot(Kh.T)
-    if law == "left":  # Theta - (Theta K - I) G K^T
-        Z = theta.dot(K, ws.z)
-        Z -= eye
-        out = Z.dot(Gs, ws.w).dot(Kh.T)
-        out += theta
-        return out
-    F_theta = F.dot(theta, ws.tf)  # F Theta - (F Theta K - F - I) G K^T
-    Z = F_theta.dot(K, ws.z)
-    Z -= F
-    Z -= eye
-    out = Z.dot(Gs, ws.w).dot(Kh.T)
-    out += F_theta
-    return out
 
 
 def _euler(theta, K, gamma, dt, law, n_sub):

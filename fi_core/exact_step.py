@@ -1,0 +1,263 @@
+"""The exact FI step for frozen K: ``F = exp(-c P)`` and ``G = c phi1(-c P)`` by scaling and squaring.
+
+See :mod:`fi_core.filtered_inverse` for the closed forms that use F and G and for the error analysis.
+Both paths evaluate the degree-8 Taylor polynomials ``T_8(X)`` (of ``e^X``) and ``phi_8(X)`` (of
+``phi1``) at the scaled step ``X = -c P / 2^s`` and then square ``s`` times the transposed augmented
+exponential ``[[F^T, G^T], [0, I]]`` (``M(2h) = M(h)^2``: ``F <- F^2``, ``G <- G (I + F)``), with
+``s = max(4, ceil(log2(y / 3)))`` for a bound ``y >= c lambda_max(P)``:
+
+* one robot (:func:`exact_single`, the hot loop): every product is one ``ndarray.dot(b, out)`` call into
+  per-thread buffers (the call, not the arithmetic, is the cost on 6 x 6 matrices); the powers ``X^2 ..
+  X^8`` take 3 products by doubling a stacked ``[X; ..; X^j]``, both polynomials one more; ``y`` is
+  ``c ||K||_F^2``.
+* a batch (:func:`exact_batch`): every product is one ``np.matmul`` over the stack (here the arithmetic
+  and the per-matrix BLAS call are the cost), so the powers of the unscaled ``c P`` come first, the bound
+  is the tighter ``||(c P)^4||_F^(1/4)`` (usually one squaring fewer than the trace), the scale ``2^-s``
+  and the Taylor coefficients go into one (4 x 5) coefficient product, and a Paterson-Stockmeyer split at
+  ``X^4`` gives both polynomials in one more product. Per-element gains ``c`` (an array) cost one
+  elementwise product (``K c``).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+
+DEGREE = 8
+MIN_SQUARINGS = 4
+"""With the degree-8 base, at least 4 squarings keep every mode exact to ~5e-11 (module docstring of
+:mod:`fi_core.filtered_inverse`)."""
+THETA_MAX = 3.0
+"""Largest ``||X||`` at the scaled step: ``|T_8(-x)| <= 0.1`` up to there, so stiff modes are squashed."""
+_INV_THETA_MAX = 1.0 / THETA_MAX
+_TAYLOR = tuple(1.0 / math.factorial(j) for j in range(DEGREE + 1))  # e^x = sum_j x^j / j!
+_PHI1 = tuple(1.0 / math.factorial(j + 1) for j in range(DEGREE))  # phi1(x) = sum_j x^j / (j + 1)!
+_EYES: dict[int, np.ndarray] = {}
+_LOCAL = threading.local()  # per-thread buffers (several simulations may run in threads)
+_MAX_BATCH_SPACES = 8  # batch buffers kept per thread (a sweep over batch sizes must not pile them up)
+
+
+def eye(k: int) -> np.ndarray:
+    """A cached read-only (k, k) identity."""
+    found = _EYES.get(k)
+    if found is None:
+        found = _EYES[k] = np.eye(k)
+        found.setflags(write=False)
+    return found
+
+
+def squarings(y: float) -> int:
+    """Squarings for a bound ``y`` on the stiffest mode ``c lambda_max(P)`` (NaN: the minimum)."""
+    if y > THETA_MAX:
+        return max(MIN_SQUARINGS, math.frexp(y * _INV_THETA_MAX)[1])  # frexp: >= ceil(log2(y / theta))
+    return MIN_SQUARINGS
+
+
+class _Workspace:
+    """Preallocated buffers of the single-robot step for K of shape (m, n), k = min(m, n).
+
+    ``powers`` stacks ``[I; X; X^2; ..; X^8]`` (9k, k) so that each doubling ``[X^(j+1); ..; X^2j] =
+    [X; ..; X^j] X^j`` is one product written in place, and ``[T_8(X)^T | phi_8(X)^T] = powers^T C`` is
+    one more (C holds the Taylor coefficients times I), written into the top of the first augmented matrix.
+    """
+
+    __slots__ = (
+        *("coefficients", "eye", "f", "fg", "gs", "high", "low", "low12", "low34", "powers_t", "squares"),
+        *("tf", "top", "w", "x", "x2", "x4", "z"),
+    )
+
+    def __init__(self, m: int, n: int) -> None:
+        k = min(m, n)
+        powers = np.zeros((9 * k, k))
+        powers[:k] = np.eye(k)
+        self.powers_t = powers.T
+        self.x, self.x2, self.x4 = powers[k : 2 * k], powers[2 * k : 3 * k], powers[4 * k : 5 * k]
+        self.low, self.high = powers[k : 5 * k], powers[5 * k :]  # [X..X^4] and [X^5..X^8]
+        self.low12, self.low34 = powers[k : 3 * k], powers[3 * k : 5 * k]  # [X; X^2] and [X^3; X^4]
+        self.eye = eye(k)
+        self.coefficients = np.zeros((9 * k, 2 * k))
+        for j in range(DEGREE + 1):
+            self.coefficients[j * k : (j + 1) * k, :k] = _TAYLOR[j] * np.eye(k)
+            if j < DEGREE:
+                self.coefficients[j * k : (j + 1) * k, k:] = _PHI1[j] * np.eye(k)
+        self.squares = []  # (M, M^T, M[:k]^T): the start matrix [[*, *], [0, I]] and two ping-pong buffers
+        for _ in range(3):
+            M = np.zeros((2 * k, 2 * k))
+            M[k:, k:] = np.eye(k)
+            self.squares.append((M, M.T, M[:k].T))
+        self.top = self.squares[0][0][:k]
+        self.fg = np.empty((2 * k, k))  # [F; G / h] after the last squaring
+        self.f, self.gs = self.fg[:k], self.fg[k:]
+        self.tf = np.empty((n, m))  # Theta F (m <= n) or F Theta (m > n)
+        self.z, self.w = np.empty((k, k)), np.empty((k, k))
+
+
+def _workspace(shape: tuple[int, int]) -> _Workspace:
+    spaces = getattr(_LOCAL, "spaces", None)
+    if spaces is None:
+        spaces = _LOCAL.spaces = {}
+    found = spaces.get(shape)
+    if found is None:
+        found = spaces[shape] = _Workspace(*shape)
+    return found
+
+
+def exact_single(theta: np.ndarray, K: np.ndarray, c: float, y: float, law: str) -> np.ndarray:
+    """The exact step for one (m, n) K, scalar ``c = gamma dt`` and ``y = c ||K||_F^2``, in few calls.
+
+    With ``Kh = -h K`` (``h = c / 2^s``), ``X = -h P`` is one product, and ``G = h Gs`` where ``Gs`` is
+    the lower-left block of the exponential of ``[[X, 0], [I, 0]]`` (similar to ``[[X, 0], [h I, 0]]`` by
+    ``diag(I, h I)``, so its squarings are the same): ``K^T G = -Kh^T Gs``.
+
+    Returns:
+        (n, m) Theta after the step (a new array).
+    """
+    shape = K.shape
+    m, n = shape
+    s = squarings(y)
+    Kh = K * -math.ldexp(c, -s)
+    try:
+        ws = _LOCAL.spaces[shape]
+    except (AttributeError, KeyError):
+        ws = _workspace(shape)
+    if m <= n:
+        Kh.dot(K.T, ws.x)  # X = -h K K^T
+    else:
+        Kh.T.dot(K, ws.x)  # X = -h K^T K
+    ws.x.dot(ws.x, ws.x2)
+    ws.low12.dot(ws.x2, ws.low34)  # [X^3; X^4] = [X; X^2] X^2
+    ws.low.dot(ws.x4, ws.high)  # [X^5; ..; X^8] = [X; ..; X^4] X^4
+    ws.powers_t.dot(ws.coefficients, ws.top)  # [T_8(X)^T | phi_8(X)^T]: the scaled step, transposed
+    squares = ws.squares
+    M, M_t, top_t = squares[0]
+    for i in range(s - 1):
+        nxt = squares[1 + (i & 1)]
+        M.dot(M, nxt[0])  # M(2h) = M(h)^2, transposed
+        M, M_t, top_t = nxt
+    # The last squaring only for the first block column of the untransposed M, [F; Gs] = M^T (M[:k])^T:
+    # (2k, k) C-ordered, so that F and Gs are contiguous (products would copy strided blocks).
+    M_t.dot(top_t, ws.fg)
+    return _closed_form_single(theta, K, Kh, ws, law)
+
+
+def _closed_form_single(theta, K, Kh, ws: _Workspace, law: str) -> np.ndarray:
+    # The closed forms of the filtered_inverse docstring with K^T G = -Kh^T Gs, intermediates in buffers.
+    m, n = K.shape
+    F, Gs, eye_k = ws.f, ws.gs, ws.eye
+    if m <= n:
+        if law == "right":  # Theta - K^T G (K Theta - I)
+            Z = K.dot(theta, ws.z)
+            Z -= eye_k
+            out = Kh.T.dot(Gs.dot(Z, ws.w))
+            out += theta
+            return out
+        if law == "left":  # Theta F + K^T G
+            return theta.dot(F) - Kh.T.dot(Gs)
+        theta_F = theta.dot(F, ws.tf)  # Theta F - K^T G (K Theta F - F - I)
+        Z = K.dot(theta_F, ws.z)
+        Z -= F
+        Z -= eye_k
+        out = Kh.T.dot(Gs.dot(Z, ws.w))
+        out += theta_F
+        return out
+    if law == "right":  # F Theta + G K^T
+        return F.dot(theta) - Gs.dot(Kh.T)
+    if law == "left":  # Theta - (Theta K - I) G K^T
+        Z = theta.dot(K, ws.z)
+        Z -= eye_k
+        out = Z.dot(Gs, ws.w).dot(Kh.T)
+        out += theta
+        return out
+    F_theta = F.dot(theta, ws.tf)  # F Theta - (F Theta K - F - I) G K^T
+    Z = F_theta.dot(K, ws.z)
+    Z -= F
+    Z -= eye_k
+    out = Z.dot(Gs, ws.w).dot(Kh.T)
+    out += F_theta
+    return out
+
+
+def _batch_powers(shape: tuple[int, ...]) -> np.ndarray:
+    # The powers [I, P, P^2, P^3, P^4] (5, ..., k, k), power-major, kept per thread and shape of K.
+    spaces = getattr(_LOCAL, "batch_spaces", None)
+    if spaces is None or (len(spaces) >= _MAX_BATCH_SPACES and shape not in spaces):
+        spaces = _LOCAL.batch_spaces = {}
+    found = spaces.get(shape)
+    if found is None:
+        k = min(shape[-2:])
+        found = spaces[shape] = np.zeros((5, *shape[:-2], k, k))
+        found[0] = np.eye(k)
+    return found
+
+
+def _batch_coefficients(s: int) -> np.ndarray:
+    """(2, 5) weights of ``[I, P, P^2, P^3, P^4]`` giving ``[Phi_low, Phi_high]``.
+
+    With ``X = -P / 2^s``: ``2^-s phi_8(X) = Phi_low + Phi_high P^4`` (Paterson-Stockmeyer split at the 4th
+    power; the scale ``2^-s`` is exact in floating point), and ``T_8(X) = I + X phi_8(X)``.
+    """
+    x = -math.ldexp(1.0, -s)
+    b = [-x * _PHI1[j] * x**j for j in range(DEGREE)]
+    return np.array([[*b[:4], 0.0], [*b[4:], 0.0]])
+
+
+def exact_batch(theta: np.ndarray, K: np.ndarray, c: float | np.ndarray, y: float, law: str) -> np.ndarray:
+    """The exact step over a batch: K (..., m, n), theta (..., n, m), ``c = gamma dt`` scalar or (...).
+
+    ``y`` is the largest ``c ||K||_F^2`` of the batch (the bound used when the tighter one is NaN). Powers
+    and the state ``[F, G / c]`` are stacked power-major (j, ..., k, k), so that the coefficients are one
+    2-D product, a squaring one broadcast product and one contiguous add (elementwise ops on per-element
+    slices are slow), and every operand of a product is C-ordered per matrix (NumPy's batched matmul
+    takes a much slower path for transposed views).
+
+    Returns:
+        (..., n, m) Theta after the step (a new array).
+    """
+    m, n = K.shape[-2], K.shape[-1]
+    k = min(m, n)
+    c_e = c[..., None, None] if isinstance(c, np.ndarray) else c
+    Kt = np.ascontiguousarray(K.swapaxes(-1, -2))
+    Kct = Kt * c_e  # c K^T: G = c Gs below
+    W = _batch_powers(K.shape)
+    P, P2, P4 = W[1], W[2], W[4]
+    np.matmul(K, Kct, out=P) if m <= n else np.matmul(Kct, K, out=P)  # c K K^T or c K^T K
+    np.matmul(P, P, out=P2)
+    np.matmul(W[1:3], P2, out=W[3:])  # [P^3, P^4] = [P, P^2] P^2
+    # lambda_max(c P) <= ||(c P)^4||_F^(1/4), mostly within a few % (the trace y can be 2x too large).
+    tight = float(np.max(np.einsum("...ij,...ij->...", P4, P4), initial=0.0)) ** 0.125
+    s = squarings(min(tight, y) if tight == tight else y)
+    # One (2 x 5) by (5 x everything) product: [Phi_low, Phi_high] of every element.
+    R = _batch_coefficients(s).dot(W.reshape(5, -1)).reshape((2, *W.shape[1:]))
+    S = np.empty((2, *W.shape[1:]))  # [F, Gs] at the scaled step
+    np.matmul(R[1], P4, out=S[1])
+    S[1] += R[0]  # Gs = 2^-s phi_8(X)
+    np.matmul(P, S[1], out=S[0])
+    S[0] *= -1.0
+    S[0] += eye(k)  # F = I + X phi_8(X) = I - P Gs
+    for _ in range(s):
+        nxt = S @ S[0]  # [F^2, Gs F]
+        nxt[1] += S[1]  # Gs (I + F)
+        S = nxt
+    F, G = S[0], S[1]  # G here is G / c (c is in Kct)
+    I_k = eye(k)
+    if m <= n:
+        if law == "right":  # Theta - K^T G (K Theta - I)
+            return theta - Kct @ (G @ (K @ theta - I_k))
+        if law == "left":  # Theta F + K^T G
+            return theta @ F + Kct @ G
+        theta_F = theta @ F  # Theta F - K^T G (K Theta F - F - I)
+        Z = K @ theta_F
+        Z -= F
+        Z -= I_k
+        return theta_F - Kct @ (G @ Z)
+    if law == "right":  # F Theta + G K^T
+        return F @ theta + G @ Kct
+    if law == "left":  # Theta - (Theta K - I) G K^T
+        return theta - ((theta @ K - I_k) @ G) @ Kct
+    F_theta = F @ theta  # F Theta - (F Theta K - F - I) G K^T
+    Z = F_theta @ K
+    Z -= F
+    Z -= I_k
+    return F_theta - (Z @ G) @ Kct

@@ -313,7 +313,7 @@ class FilteredInverse:
         """
         if type(K) is not np.ndarray or K.dtype != np.float64:
             K = np.asarray(K, dtype=float)
-        if K.shape[-2:] != self._shape_K:
+        if K.shape != self._shape_K and K.shape[-2:] != self._shape_K:  # the first test: no slice
             raise ShapeError("K", K.shape, f"(..., {self.m}, {self.n})")
         if type(dt) is not float or not dt > 0.0 or dt == math.inf:  # checked in full off the fast path
             dt = check_scalar("dt", dt, low=0.0, low_inclusive=False)
@@ -321,8 +321,10 @@ class FilteredInverse:
             new = integrate_scalar_single(self._theta, K, self.gamma, dt, self.law, self.integrator)
         else:
             new = integrate_theta(self._theta, K, self.gamma, dt, self.law, self.integrator)
-        # One reduction over the result: a NaN or inf in K, or one produced by the update, lands there.
-        if not math.isfinite(float(new.sum())) and not np.all(np.isfinite(new)):
+        # One product over the result (cheaper than .sum()): a NaN or inf produced by the update lands there
+        # (as does an overflow of the squares, which the full check below then tells apart).
+        flat = new.ravel("K")
+        if not math.isfinite(flat.dot(flat)) and not np.all(np.isfinite(new)):
             if not np.all(np.isfinite(K)):
                 raise InvalidParameterError("K", K, "finite values (no NaN or inf)")
             raise NumericalError("the FI update produced non-finite values; Theta was left unchanged")

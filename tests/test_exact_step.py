@@ -1,0 +1,140 @@
+"""The exact FI step (fi_core.exact_step): every mode against closed forms, fast paths against each other."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+import fi_core as fc
+from fi_core.filtered_inverse import MAX_STIFFNESS, integrate_scalar_single
+
+DT = 1e-3  # s
+
+
+def eigen_step(theta0, K, c, law):
+    """Theta after one step of ``gamma dt = c`` with K frozen, from eigendecompositions (independent)."""
+    lam, V = np.linalg.eigh(K.T @ K)
+    mu, U = np.linalg.eigh(K @ K.T)
+    lam, mu = np.maximum(lam, 0.0), np.maximum(mu, 0.0)
+    x0, C = V.T @ theta0 @ U, V.T @ K.T @ U
+    rate = {"composite": lam[:, None] + mu[None, :], "right": lam[:, None] + 0 * mu, "left": 0 * lam[:, None] + mu}
+    force = 2.0 * C if law == "composite" else C
+    r = c * rate[law]
+    gain = np.where(r > 1e-12, -np.expm1(-r) / np.where(rate[law] > 0, rate[law], 1.0), c)  # (1 - e^-r) / rate
+    return V @ (x0 * np.exp(-r) + force * gain) @ U.T
+
+
+def diagonal_modes(y, c, batched):
+    """F and G of every mode of K = diag(sqrt(y / c)), read back from the left law on both paths."""
+    K = np.diag(np.sqrt(y / c))
+    step = (
+        (lambda t: fc.integrate_theta(t[None], K[None], c / DT, DT, "left", "exact")[0])
+        if batched
+        else (lambda t: integrate_scalar_single(t, K, c / DT, DT, "left", "exact"))
+    )
+    forced = np.diag(step(np.zeros_like(K)))  # K^T G per mode
+    return np.diag(step(np.eye(len(y)))) - forced, forced / np.diag(K)  # Theta0 F + K^T G - K^T G
+
+
+@pytest.mark.parametrize("batched", [False, True])
+def test_every_mode_is_exact_over_the_stiffness_range(batched):
+    # A diagonal K keeps the modes apart, so each is the scalar scheme of the module docstring, with the
+    # stiffest mode fixing the common number of squarings: F = e^-y to 1e-10, G = (1 - e^-y) / lambda to
+    # 1e-10 relative, plus the rounding that the 2^s squarings amplify (~1e-16 y_max, see the docstring).
+    c = 10.0
+    for y_max in (1e-2, 0.3, 3.0, 12.0, 20.0, 48.0, 50.0, 96.0, 700.0, 3e4, 1e6):
+        y = np.concatenate((np.geomspace(1e-6, min(y_max, 3e3), 7), [y_max]))
+        F, G = diagonal_modes(y, c, batched)
+        np.testing.assert_allclose(F, np.exp(-y), rtol=0, atol=1e-10 + 1e-15 * y_max)
+        np.testing.assert_allclose(G, -np.expm1(-y) / (y / c), rtol=1e-10 + 1e-15 * y_max, atol=0)
+    # Up to MAX_STIFFNESS the step stays stable: 0 <= F <= 1 and 0 < G <= c on every mode.
+    for y_max in (1e12, 0.5 * MAX_STIFFNESS):  # (the trace bound, of all modes, stays below the limit)
+        y = np.concatenate((np.geomspace(1e-6, 3e3, 7), [y_max]))
+        F, G = diagonal_modes(y, c, batched)
+        assert np.all((F >= 0) & (F <= 1 + 1e-12)) and np.all((G > 0) & (G <= c * (1 + 1e-12)))
+        np.testing.assert_allclose(G[-1], c / y_max, rtol=1e-10)  # the stiffest: G = 1 / lambda
+
+
+@pytest.mark.parametrize("law", fc.LAWS)
+@pytest.mark.parametrize("shape,rank", [((6, 6), 6), ((6, 6), 4), ((3, 7), 3), ((3, 7), 2), ((7, 3), 3), ((7, 3), 1)])
+def test_single_and_batched_paths_equal_the_eigen_closed_form(law, shape, rank):
+    rng = np.random.default_rng(11)
+    m, n = shape
+    K = rng.standard_normal((m, rank)) @ rng.standard_normal((rank, n))
+    theta0 = rng.standard_normal((n, m))
+    bound = float(np.vdot(K, K))
+    for log_y in np.linspace(-6.0, 6.0, 13):
+        c = 10.0**log_y / bound
+        want = eigen_step(theta0, K, c, law)
+        tol = 1e-9 * max(1.0, np.abs(want).max())
+        single = integrate_scalar_single(theta0, K, c / DT, DT, law, "exact")
+        np.testing.assert_allclose(single, want, rtol=0, atol=tol)
+        batched = fc.integrate_theta(np.stack([theta0, theta0]), np.stack([K, K]), c / DT, DT, law, "exact")
+        np.testing.assert_allclose(batched[1], want, rtol=0, atol=tol)
+
+
+@pytest.mark.parametrize("law", fc.LAWS)
+@pytest.mark.parametrize("shape", [(6, 6), (3, 7), (7, 3)])
+def test_very_stiff_steps_land_on_the_pseudo_inverse(law, shape):
+    # Every mode stiff (c sigma_min^2 >= 100): one step reaches the equilibrium K^+ (for a full-rank K),
+    # up to MAX_STIFFNESS, on both paths.
+    rng = np.random.default_rng(12)
+    K = rng.standard_normal(shape)
+    theta0 = rng.standard_normal(shape[::-1])
+    sigma = np.linalg.svd(K, compute_uv=False)
+    if law != "composite":  # a one-sided law leaves the null-space part of Theta0 in place
+        theta0 = np.zeros_like(theta0)
+    for y in (1e6, 1e10, 1e14, 0.99 * MAX_STIFFNESS):
+        c = y / float(np.vdot(K, K))
+        assert c * sigma[-1] ** 2 >= 100.0
+        for got in (
+            integrate_scalar_single(theta0, K, c / DT, DT, law, "exact"),
+            fc.integrate_theta(theta0[None], K[None], c / DT, DT, law, "exact")[0],
+        ):
+            np.testing.assert_allclose(got, np.linalg.pinv(K), rtol=0, atol=1e-9 * np.abs(np.linalg.pinv(K)).max())
+
+
+def test_per_element_gains_over_a_wide_range_equal_single_robots():
+    rng = np.random.default_rng(13)
+    K = rng.standard_normal((6, 6, 6))
+    theta = rng.standard_normal((6, 6, 6))
+    gammas = np.geomspace(1.0, 1e9, 6)  # the stiffest element fixes the squarings of all
+    got = fc.integrate_theta(theta, K, gammas, DT, "composite", "exact")
+    for i, g in enumerate(gammas):
+        want = integrate_scalar_single(theta[i], K[i], float(g), DT, "composite", "exact")
+        np.testing.assert_allclose(got[i], want, rtol=0, atol=1e-9 * max(1.0, np.abs(want).max()))
+
+
+def test_threads_get_their_own_buffers():
+    # The single-robot path writes into per-thread buffers: concurrent updates must not mix.
+    rng = np.random.default_rng(14)
+    Ks = [rng.standard_normal((6, 6)) * (1 + i) for i in range(4)]
+    thetas = [rng.standard_normal((6, 6)) for _ in range(4)]
+    want = [integrate_scalar_single(t, K, 1e4, DT, "composite", "exact") for t, K in zip(thetas, Ks, strict=True)]
+    errors = []
+    start = threading.Barrier(4)
+
+    def work(i):
+        start.wait()
+        for _ in range(300):
+            got = integrate_scalar_single(thetas[i], Ks[i], 1e4, DT, "composite", "exact")
+            if not np.array_equal(got, want[i]):
+                errors.append(i)
+                return
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+
+
+def test_update_refuses_a_non_finite_result_and_keeps_theta():
+    theta0 = np.full((3, 3), 1e308)  # finite, but one Euler step overflows
+    fi = fc.FilteredInverse(3, 3, 1.0, theta0=theta0)
+    with np.errstate(all="ignore"), pytest.raises(fc.NumericalError, match=r"non-finite values; Theta was left"):
+        fi.update(np.eye(3), DT)
+    np.testing.assert_array_equal(fi.theta, theta0)

@@ -20,21 +20,25 @@ ODE *exactly* for frozen K, using only matrix products (no inversion, no SVD). W
 * composite:  ``Theta(dt) = (I - K^T G K) Theta0 F + K^T G (I + F) = Theta0 F - K^T G (K Theta0 F - I - F)``
 
 F and G come from scaling and squaring of the augmented exponential
-``exp([[-c P, 0], [c I, 0]]) = [[F, 0], [G, I]]``: a degree-4 Taylor polynomial at the scaled step
-``h = c / 2^s``, then ``s`` squarings (one (2k x 2k) product each, since ``M(2h) = M(h)^2``). The scale is
-``s = max(8, ceil(log2(c ||K||_F^2 / 2)))`` (the trace ``||K||_F^2 >= sigma_max^2`` is a cheap, safe bound).
-Scalar error analysis of every mode ``y = c lambda`` from 1e-6 to 3e3: the result is exact to 5e-11; at
-least 8 squarings are what lets a degree-4 base be that accurate, and stiff modes (F ~ 0) are squashed by
-the squaring rather than amplified. The cost is about 20 + log2(stiffness) small matrix products per step.
+``exp([[-c P, 0], [c I, 0]]) = [[F, 0], [G, I]]`` (:mod:`fi_core.exact_step`): degree-8 Taylor polynomials
+of ``e^x`` and ``phi1`` at the scaled step ``h = c / 2^s``, then ``s`` squarings (``M(2h) = M(h)^2``). The
+scale is ``s = max(4, ceil(log2(y / 3)))`` for a bound ``y >= c sigma_max^2``: ``c ||K||_F^2`` for one
+robot (the trace is free), ``||(c P)^4||_F^(1/4)`` over a batch (within a few % of ``c sigma_max^2``, where
+it saves a squaring of every element). Scalar error analysis of every mode ``y = c lambda`` from 1e-6 up
+to the bound, for every bound from 1e-6 to ``MAX_STIFFNESS``, in 80-digit arithmetic: the truncation error
+is below 5.2e-11 (at most ~0.13 / 2^(8s) at s = 4; the stiff modes, ``|T_8(-x)| <= 0.09`` for ``x <= 3``,
+are squashed by the squaring rather than amplified, and G of a stiff mode is exact since
+``G(h) / (I - F(h)) = P^-1`` for the truncated series). In floating point the squarings also amplify the
+rounding of the scaled step by 2^s, so a mode's error is that plus ~1e-16 times the bound: the conditioning
+of ``exp(-c P)`` for a P known to its rounding (tests check both over the stiffness range). The cost is
+about 14 + log2(stiffness) small matrix products per step.
 When one Euler step is accurate (``c ||K||_F^2 <= 0.05``: 0.1 % error on the stiffest mode) the ``"auto"``
 integrator takes that single Euler step instead (cheapest); over a batch each element decides for itself.
 ``"euler"`` takes ``ceil(c ||K||_F^2 / 0.05)`` Euler sub-steps (cost linear in the stiffness; refused beyond
 10^4 sub-steps). A matrix Gamma (SPD, n x n) does not commute with the structure above, so it always uses
 Euler sub-steps sized by ``||Gamma||_2 <= ||Gamma||_inf`` (stable; refused beyond 10^4 sub-steps per
-update). A 1-D gain (B,) gives each element of a batch its own scalar Gamma. Unbatched inputs use
-``ndarray.dot``, whose call overhead on 6 x 6 matrices is well below ``@``'s; the single-robot exponential
-runs Horner and the squarings on the (2k x 2k) augmented matrix (one call per product); a batch of blocks
-larger than 4 x 4 uses a degree-8 base (fewer squarings: the products, not the calls, dominate there).
+update). A 1-D gain (B,) gives each element of a batch its own scalar Gamma (one more elementwise product;
+the stiffest element fixes the squarings of all).
 
 Every function accepts leading batch axes: K (..., m, n), Theta (..., n, m).
 """
@@ -145,7 +149,7 @@ def integrate_theta(
     if single and not isinstance(gamma, np.ndarray):
         return integrate_scalar_single(theta, K, float(gamma), dt, law, integrator)
     # ||K||_F^2 >= sigma_max^2: a cheap, safe bound on the stiffness (the largest over a batch).
-    bound = float(np.vdot(K, K)) if single else np.sum(K * K, axis=(-2, -1))
+    bound = float(np.vdot(K, K)) if single else np.einsum("...ij,...ij->...", K, K)
     if _is_matrix(gamma):
         return _matrix_gain(theta, K, gamma, dt, law, float(np.max(bound, initial=0.0)))
     if isinstance(gamma, np.ndarray) and gamma.ndim == 1:  # per-element gains over the batch

@@ -94,8 +94,8 @@ def test_single_robot_fast_path_equals_the_batched_path(law, integrator, shape):
     for gamma in (1e-2, 30.0, 1e4):
         fast = integrate_scalar_single(theta, K, gamma, DT, law, integrator)
         general = fc.integrate_theta(theta[None], K[None], gamma, DT, law, integrator)[0]
-        # The batched path of larger blocks uses another base (degree 8, fewer squarings): both are exact
-        # to the scheme's 5e-11, so they agree to that.
+        # The batched path uses a tighter stiffness bound (so maybe fewer squarings) and other products:
+        # both are exact to the scheme's 5e-11, so they agree to that.
         np.testing.assert_allclose(fast, general, rtol=0, atol=1e-10 * max(1.0, np.abs(general).max()))
         np.testing.assert_array_equal(fc.integrate_theta(theta, K, gamma, DT, law, integrator), fast)
 

@@ -218,6 +218,7 @@ def exact_batch(theta: np.ndarray, K: np.ndarray, c: float | np.ndarray, y: floa
     m, n = K.shape[-2], K.shape[-1]
     k = min(m, n)
     c_e = c[..., None, None] if isinstance(c, np.ndarray) else c
+    K = np.ascontiguousarray(K)  # a no-op for the usual C-ordered stack (see the docstring)
     Kct = np.multiply(K.swapaxes(-1, -2), c_e, order="C")  # c K^T, C-ordered: G = c Gs below
     W = _batch_powers(K.shape)
     P, P2, P4 = W[1], W[2], W[4]

@@ -138,3 +138,15 @@ def test_update_refuses_a_non_finite_result_and_keeps_theta():
     with np.errstate(all="ignore"), pytest.raises(fc.NumericalError, match=r"non-finite values; Theta was left"):
         fi.update(np.eye(3), DT)
     np.testing.assert_array_equal(fi.theta, theta0)
+
+
+@pytest.mark.parametrize("law", fc.LAWS)
+@pytest.mark.parametrize("shape", [(6, 6), (3, 6), (7, 3)])
+def test_one_K_for_a_batch_of_estimates_equals_one_by_one(law, shape):
+    rng = np.random.default_rng(15)
+    K = rng.standard_normal(shape)
+    thetas = rng.standard_normal((5, *shape[::-1]))
+    got = fc.integrate_theta(thetas, K, 1e4, DT, law, "exact")
+    for theta, one in zip(thetas, got, strict=True):
+        want = integrate_scalar_single(theta, K, 1e4, DT, law, "exact")
+        np.testing.assert_allclose(one, want, rtol=0, atol=1e-10 * max(1.0, np.abs(want).max()))

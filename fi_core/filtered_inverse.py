@@ -31,7 +31,7 @@ are squashed by the squaring rather than amplified, and G of a stiff mode is exa
 ``G(h) / (I - F(h)) = P^-1`` for the truncated series). In floating point the squarings also amplify the
 rounding of the scaled step by 2^s, so a mode's error is that plus ~1e-16 times the bound: the conditioning
 of ``exp(-c P)`` for a P known to its rounding (tests check both over the stiffness range). The cost is
-about 14 + log2(stiffness) small matrix products per step.
+about 14 + s small matrix operations per step (9 + s of them products).
 When one Euler step is accurate (``c ||K||_F^2 <= 0.05``: 0.1 % error on the stiffest mode) the ``"auto"``
 integrator takes that single Euler step instead (cheapest); over a batch each element decides for itself.
 ``"euler"`` takes ``ceil(c ||K||_F^2 / 0.05)`` Euler sub-steps (cost linear in the stiffness; refused beyond

@@ -234,8 +234,7 @@ def exact_batch(theta: np.ndarray, K: np.ndarray, c: float | np.ndarray, y: floa
     np.matmul(R[1], P4, out=S[1])
     S[1] += R[0]  # Gs = 2^-s phi_8(X)
     np.matmul(P, S[1], out=S[0])
-    S[0] *= -1.0
-    S[0] += eye(k)  # F = I + X phi_8(X) = I - P Gs
+    np.subtract(eye(k), S[0], out=S[0])  # F = I + X phi_8(X) = I - P Gs
     for _ in range(s):
         nxt = S @ S[0]  # [F^2, Gs F]
         nxt[1] += S[1]  # Gs (I + F)

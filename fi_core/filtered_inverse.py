@@ -67,6 +67,9 @@ MAX_EULER_SUBSTEPS = 10_000
 """Euler sub-steps allowed per update (matrix gains, or ``integrator="euler"``) before refusing."""
 
 
+_NDARRAY, _FLOAT = np.ndarray, np.dtype(np.float64)  # identity checks: anything else takes the general path
+
+
 def theta_dot(theta: np.ndarray, K: np.ndarray, gamma: float | np.ndarray, law: str = "composite") -> np.ndarray:
     """Right-hand side of the FI update law, exactly as in the paper.
 
@@ -143,6 +146,9 @@ def integrate_theta(
         check_choice("law", law, LAWS)
     if integrator not in INTEGRATORS:
         check_choice("integrator", integrator, INTEGRATORS)
+    if type(gamma) is float and type(K) is _NDARRAY and K.dtype is _FLOAT and K.ndim == 2:  # the hot case
+        if type(theta) is _NDARRAY and theta.dtype is _FLOAT and theta.ndim == 2:
+            return integrate_scalar_single(theta, K, gamma, dt, law, integrator)
     K = np.asarray(K, dtype=float)
     theta = np.asarray(theta, dtype=float)
     single = K.ndim == 2 and theta.ndim == 2

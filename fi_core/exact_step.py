@@ -2,8 +2,9 @@
 
 See :mod:`fi_core.filtered_inverse` for the closed forms that use F and G and for the error analysis.
 Both paths evaluate the degree-8 Taylor polynomials ``T_8(X)`` (of ``e^X``) and ``phi_8(X)`` (of
-``phi1``) at the scaled step ``X = -c P / 2^s`` and then square ``s`` times the transposed augmented
-exponential ``[[F^T, G^T], [0, I]]`` (``M(2h) = M(h)^2``: ``F <- F^2``, ``G <- G (I + F)``), with
+``phi1``) at the scaled step ``X = -c P / 2^s`` and then square the augmented exponential ``s`` times
+(``M(2h) = M(h)^2``: ``F <- F^2``, ``G <- G (I + F)``; one robot squares its (2k, 2k) transpose, a batch
+the stacked blocks ``[F, G]``), with
 ``s = max(4, ceil(log2(y / 3)))`` for a bound ``y >= c lambda_max(P)``:
 
 * one robot (:func:`exact_single`, the hot loop): every product is one ``ndarray.dot(b, out)`` call into
@@ -13,9 +14,10 @@ exponential ``[[F^T, G^T], [0, I]]`` (``M(2h) = M(h)^2``: ``F <- F^2``, ``G <- G
 * a batch (:func:`exact_batch`): every product is one ``np.matmul`` over the stack (here the arithmetic
   and the per-matrix BLAS call are the cost), so the powers of the unscaled ``c P`` come first, the bound
   is the tighter ``||(c P)^4||_F^(1/4)`` (usually one squaring fewer than the trace), the scale ``2^-s``
-  and the Taylor coefficients go into one (4 x 5) coefficient product, and a Paterson-Stockmeyer split at
-  ``X^4`` gives both polynomials in one more product. Per-element gains ``c`` (an array) cost one
-  elementwise product (``K c``).
+  and the Taylor coefficients go into one (2 x 5) coefficient product, a Paterson-Stockmeyer split at
+  ``P^4`` gives ``phi_8`` in one more product and ``T_8 = I - P Gs`` in another. Per-element gains ``c``
+  (an array) cost nothing extra in the products (``c`` is in ``c K^T``); the stiffest element fixes
+  ``s`` for all.
 """
 
 from __future__ import annotations

@@ -20,21 +20,25 @@ ODE *exactly* for frozen K, using only matrix products (no inversion, no SVD). W
 * composite:  ``Theta(dt) = (I - K^T G K) Theta0 F + K^T G (I + F) = Theta0 F - K^T G (K Theta0 F - I - F)``
 
 F and G come from scaling and squaring of the augmented exponential
-``exp([[-c P, 0], [c I, 0]]) = [[F, 0], [G, I]]``: a degree-4 Taylor polynomial at the scaled step
-``h = c / 2^s``, then ``s`` squarings (one (2k x 2k) product each, since ``M(2h) = M(h)^2``). The scale is
-``s = max(8, ceil(log2(c ||K||_F^2 / 2)))`` (the trace ``||K||_F^2 >= sigma_max^2`` is a cheap, safe bound).
-Scalar error analysis of every mode ``y = c lambda`` from 1e-6 to 3e3: the result is exact to 5e-11; at
-least 8 squarings are what lets a degree-4 base be that accurate, and stiff modes (F ~ 0) are squashed by
-the squaring rather than amplified. The cost is about 20 + log2(stiffness) small matrix products per step.
+``exp([[-c P, 0], [c I, 0]]) = [[F, 0], [G, I]]`` (:mod:`fi_core.exact_step`): degree-8 Taylor polynomials
+of ``e^x`` and ``phi1`` at the scaled step ``h = c / 2^s``, then ``s`` squarings (``M(2h) = M(h)^2``). The
+scale is ``s = max(4, ceil(log2(y / 3)))`` for a bound ``y >= c sigma_max^2``: ``c ||K||_F^2`` for one
+robot (the trace is free), ``||(c P)^4||_F^(1/4)`` over a batch (within a few % of ``c sigma_max^2``, where
+it saves a squaring of every element). Scalar error analysis of every mode ``y = c lambda`` from 1e-6 up
+to the bound, for every bound from 1e-6 to ``MAX_STIFFNESS``, in 80-digit arithmetic: the truncation error
+is below 5.2e-11 (at most ~0.13 / 2^(8s) at s = 4; the stiff modes, ``|T_8(-x)| <= 0.09`` for ``x <= 3``,
+are squashed by the squaring rather than amplified, and G of a stiff mode is exact since
+``G(h) / (I - F(h)) = P^-1`` for the truncated series). In floating point the squarings also amplify the
+rounding of the scaled step by 2^s, so a mode's error is that plus ~1e-16 times the bound: the conditioning
+of ``exp(-c P)`` for a P known to its rounding (tests check both over the stiffness range). The cost is
+about 14 + s small matrix operations per step (9 + s of them products).
 When one Euler step is accurate (``c ||K||_F^2 <= 0.05``: 0.1 % error on the stiffest mode) the ``"auto"``
 integrator takes that single Euler step instead (cheapest); over a batch each element decides for itself.
 ``"euler"`` takes ``ceil(c ||K||_F^2 / 0.05)`` Euler sub-steps (cost linear in the stiffness; refused beyond
 10^4 sub-steps). A matrix Gamma (SPD, n x n) does not commute with the structure above, so it always uses
 Euler sub-steps sized by ``||Gamma||_2 <= ||Gamma||_inf`` (stable; refused beyond 10^4 sub-steps per
-update). A 1-D gain (B,) gives each element of a batch its own scalar Gamma. Unbatched inputs use
-``ndarray.dot``, whose call overhead on 6 x 6 matrices is well below ``@``'s; the single-robot exponential
-runs Horner and the squarings on the (2k x 2k) augmented matrix (one call per product); a batch of blocks
-larger than 4 x 4 uses a degree-8 base (fewer squarings: the products, not the calls, dominate there).
+update). A 1-D gain (B,) gives each element of a batch its own scalar Gamma (one more elementwise product;
+the stiffest element fixes the squarings of all).
 
 Every function accepts leading batch axes: K (..., m, n), Theta (..., n, m).
 """
@@ -45,6 +49,7 @@ import math
 
 import numpy as np
 
+from fi_core.exact_step import exact_batch, exact_single, eye
 from fi_core.exceptions import InvalidParameterError, NumericalError, ShapeError
 from fi_core.validation import check_array, check_choice, check_gain, check_scalar
 
@@ -60,6 +65,9 @@ MAX_STIFFNESS = 1e20
 squaring overflows double precision, so such steps are refused with a message instead."""
 MAX_EULER_SUBSTEPS = 10_000
 """Euler sub-steps allowed per update (matrix gains, or ``integrator="euler"``) before refusing."""
+
+
+_NDARRAY, _FLOAT = np.ndarray, np.dtype(np.float64)  # identity checks: anything else takes the general path
 
 
 def theta_dot(theta: np.ndarray, K: np.ndarray, gamma: float | np.ndarray, law: str = "composite") -> np.ndarray:
@@ -100,113 +108,6 @@ def _theta_dot(theta: np.ndarray, K: np.ndarray, gamma: float | np.ndarray, law:
     return -(gamma @ term if _is_matrix(gamma) else gamma * term)
 
 
-class _Constants:
-    """Read-only identity matrices of sizes k and 2k and the augmented template (built once per k)."""
-
-    __slots__ = ("augmented", "eye", "eye2", "eye2k", "eye2k2", "eye2k6", "eye6")
-
-    def __init__(self, k: int) -> None:
-        self.eye = np.eye(k)
-        self.eye2 = self.eye / 2.0
-        self.eye6 = self.eye / 6.0
-        self.eye2k = np.eye(2 * k)
-        self.eye2k2 = self.eye2k / 2.0
-        self.eye2k6 = self.eye2k / 6.0
-        self.augmented = np.zeros((2 * k, 2 * k))  # [[P, 0], [-I, 0]] once P is written in, times -h
-        self.augmented[k:, :k] = -self.eye
-        for a in (self.eye, self.eye2, self.eye6, self.eye2k, self.eye2k2, self.eye2k6, self.augmented):
-            a.setflags(write=False)
-
-
-_CONSTANTS: dict[int, _Constants] = {}
-
-
-def _constants(k: int) -> _Constants:
-    # Cached: building them costs as much as a small product in the hot loop.
-    found = _CONSTANTS.get(k)
-    if found is None:
-        found = _CONSTANTS[k] = _Constants(k)
-    return found
-
-
-def _eye(k: int) -> np.ndarray:
-    return _constants(k).eye
-
-
-_MIN_SQUARINGS = 8  # with the degree-4 base, >= 8 squarings keep every mode exact to ~5e-11
-_THETA_MAX = 2.0  # largest ||h P|| at the scaled step (|Taylor_4(e^-x)| < 1 there, so squaring is stable)
-
-
-_MIN_SQUARINGS_BATCH = 5  # the batched path's degree-8 base
-_THETA_MAX_BATCH = 3.0
-_PHI1_COEFFICIENTS = tuple(1.0 / math.factorial(j + 1) for j in range(8))
-
-
-def _squarings(y: float) -> int:
-    """Squarings for the stiffest mode ``y = c ||K||_F^2`` (see the module docstring)."""
-    return max(_MIN_SQUARINGS, math.ceil(math.log2(y / _THETA_MAX)) if y > _THETA_MAX else 0)
-
-
-def _exp_blocks(P: np.ndarray, c: float | np.ndarray, y: float) -> tuple[np.ndarray, np.ndarray]:
-    """``F = exp(-c P)`` and ``G = c phi1(-c P)`` for symmetric PSD P (..., k, k), see the module docstring.
-
-    ``c`` is a scalar or, over a batch, an array (...) of per-element ``gamma dt``; ``y`` bounds the
-    stiffness ``c ||P||`` of every element (it fixes the common number of squarings).
-    """
-    k = P.shape[-1]
-    s = _squarings(y)
-    cst = _constants(k)
-    if P.ndim == 2:  # the single-robot hot path: few calls (each costs more than its flops on tiny matrices)
-        # Horner on the augmented A = [[X, 0], [h I, 0]], X = -h P: its degree-4 Taylor polynomial is
-        # [[T4(X), 0], [h phi1_3(X), I]] (A^j = [[X^j, 0], [h X^(j-1), 0]]), built in 8 (2k x 2k) calls.
-        h = math.ldexp(c, -s)
-        A = cst.augmented.copy()  # [[0, 0], [-I, 0]]
-        A[:k, :k] = P
-        A *= -h
-        eye = cst.eye2k
-        M = A.dot(A.dot(A.dot(A * (1.0 / 24.0) + cst.eye2k6) + cst.eye2k2) + eye) + eye
-        for _ in range(s):
-            M = M.dot(M)  # M(2h) = M(h)^2: F <- F^2, G <- G (I + F)
-        return M[:k, :k], M[k:, :k]
-    if k > 4:
-        return _exp_blocks_large(P, c, y, cst)
-    # A small batch of blocks: square only the non-trivial blocks, stacked [F; G]: [F; G] @ F = [F^2; G F],
-    # then G += G F (a third of the flops of the full (2k, 2k) square).
-    h = np.ldexp(np.asarray(c, dtype=float), -s)[..., None, None]  # (..., 1, 1) or a scalar
-    X = P * -h
-    phi = X @ (X @ (X * (1.0 / 24.0) + cst.eye6) + cst.eye2) + cst.eye
-    FG = np.concatenate((X @ phi + cst.eye, phi * h), axis=-2)
-    for _ in range(s):
-        nxt = FG @ FG[..., :k, :]
-        nxt[..., k:, :] += FG[..., k:, :]
-        FG = nxt
-    return FG[..., :k, :], FG[..., k:, :]
-
-
-def _exp_blocks_large(P: np.ndarray, c: float | np.ndarray, y: float, cst: _Constants) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_exp_blocks` for a batch of larger blocks (k > 4), where products cost more than elementwise ops.
-
-    A degree-8 base (Paterson-Stockmeyer: 5 products) allows a larger scaled step, ``||h P|| <= 3``, so that
-    5 squarings suffice up to a stiffness of 96 (3 fewer than the degree-4 base; the same scalar error
-    analysis gives 7e-12); each squaring is two contiguous products.
-    """
-    s = max(_MIN_SQUARINGS_BATCH, math.ceil(math.log2(y / _THETA_MAX_BATCH)) if y > _THETA_MAX_BATCH else 0)
-    h = np.ldexp(np.asarray(c, dtype=float), -s)[..., None, None]  # (..., 1, 1) or a scalar
-    X = P * -h
-    X2 = X @ X
-    X3 = X2 @ X
-    X4 = X2 @ X2
-    a = _PHI1_COEFFICIENTS  # phi1(x) = sum_j x^j / (j + 1)!, j = 0..7
-    low = X * a[1] + X2 * a[2] + X3 * a[3] + cst.eye
-    high = X * a[5] + X2 * a[6] + X3 * a[7] + cst.eye * a[4]
-    phi = low + X4 @ high
-    F, G = X @ phi + cst.eye, phi * h
-    for _ in range(s):
-        G = G @ F + G  # G(2h) = G(h) (I + F(h))
-        F = F @ F
-    return F, G
-
-
 def _gain_array(gamma: np.ndarray, batch: tuple[int, ...]) -> np.ndarray:
     # Per-element scalar gains (B,) over the leading batch axis of K (..., m, n).
     if not batch or gamma.shape[0] != batch[0]:
@@ -245,13 +146,16 @@ def integrate_theta(
         check_choice("law", law, LAWS)
     if integrator not in INTEGRATORS:
         check_choice("integrator", integrator, INTEGRATORS)
+    if type(gamma) is float and type(K) is _NDARRAY and K.dtype is _FLOAT and K.ndim == 2:  # the hot case
+        if type(theta) is _NDARRAY and theta.dtype is _FLOAT and theta.ndim == 2:
+            return integrate_scalar_single(theta, K, gamma, dt, law, integrator)
     K = np.asarray(K, dtype=float)
     theta = np.asarray(theta, dtype=float)
     single = K.ndim == 2 and theta.ndim == 2
     if single and not isinstance(gamma, np.ndarray):
         return integrate_scalar_single(theta, K, float(gamma), dt, law, integrator)
     # ||K||_F^2 >= sigma_max^2: a cheap, safe bound on the stiffness (the largest over a batch).
-    bound = float(np.vdot(K, K)) if single else np.sum(K * K, axis=(-2, -1))
+    bound = float(np.vdot(K, K)) if single else np.einsum("...ij,...ij->...", K, K)
     if _is_matrix(gamma):
         return _matrix_gain(theta, K, gamma, dt, law, float(np.max(bound, initial=0.0)))
     if isinstance(gamma, np.ndarray) and gamma.ndim == 1:  # per-element gains over the batch
@@ -268,7 +172,7 @@ def integrate_theta(
         return _euler(theta, K, gamma_e, dt, law, 1)
     if integrator == "euler":
         return _euler(theta, K, gamma_e, dt, law, _euler_substeps(integrator, y))
-    exact = _exact_batch(theta, K, c, y, law)
+    exact = exact_batch(theta, K, c, y, law)
     if integrator == "auto":
         # Each element takes the step a single robot would take: one Euler step where its own stiffness
         # is below the threshold (so that a batch equals the robots run one by one).
@@ -287,12 +191,13 @@ def integrate_scalar_single(
         theta: (n, m) float array. K: (m, n) float array. gamma: > 0. dt: > 0. law, integrator: valid names.
     """
     c = gamma * dt
-    y = c * float(np.vdot(K, K))  # ||K||_F^2 >= sigma_max^2: a cheap, safe bound on the stiffness
+    flat = K.ravel("K")  # a view whatever K's memory order (np.vdot would copy a Fortran-ordered K)
+    y = c * float(flat.dot(flat))  # ||K||_F^2 >= sigma_max^2: a cheap, safe bound on the stiffness
     if y <= EULER_THRESHOLD and integrator == "auto":  # one Euler step: Theta - gamma dt (law's term)
         Kt = K.T
         if law == "composite":  # K^T S_r + S_l K^T, eq. (18)
-            S_r = K.dot(theta) - _constants(K.shape[0]).eye
-            S_l = theta.dot(K) - _constants(K.shape[1]).eye
+            S_r = K.dot(theta) - eye(K.shape[0])
+            S_l = theta.dot(K) - eye(K.shape[1])
             return theta - c * (Kt.dot(S_r) + S_l.dot(Kt))
         return theta + dt * _theta_dot(theta, K, gamma, law)
     if not y <= MAX_STIFFNESS:  # too stiff, or NaN / inf somewhere in K (y is then NaN or inf)
@@ -301,7 +206,7 @@ def integrate_scalar_single(
         _check_stiffness(gamma, y)
     if integrator == "euler":
         return _euler(theta, K, gamma, dt, law, _euler_substeps(integrator, y))
-    return _exact_single(theta, K, c, y, law)
+    return exact_single(theta, K, c, y, law)
 
 
 def _check_stiffness(gamma, y: float) -> None:
@@ -335,53 +240,6 @@ def _matrix_gain(theta, K, gamma, dt, law, bound):
             "or a scalar gain (exact at any stiffness)",
         )
     return _euler(theta, K, gamma, dt, law, n_sub)
-
-
-def _exact_batch(theta: np.ndarray, K: np.ndarray, c: float | np.ndarray, y: float, law: str) -> np.ndarray:
-    # The closed forms of the module docstring, with @ over the batch axes.
-    m, n = K.shape[-2], K.shape[-1]
-    Kt = K.swapaxes(-1, -2)
-    if min(m, n) > 4:
-        Kt = np.ascontiguousarray(Kt)  # read by several products of larger blocks: contiguous once
-    if m <= n:  # functions of K K^T, (..., m, m)
-        F, G = _exp_blocks(K @ Kt, c, y)
-        if law == "right":
-            return theta - (Kt @ G) @ (K @ theta - _eye(m))
-        if law == "left":
-            return theta @ F + Kt @ G
-        theta_F = theta @ F
-        return theta_F - Kt @ (G @ (K @ theta_F - F - _eye(m)))
-    # m > n: the same formulas written with functions of K^T K, (..., n, n).
-    F, G = _exp_blocks(Kt @ K, c, y)
-    if law == "right":
-        return F @ theta + G @ Kt
-    if law == "left":
-        return theta - (theta @ K - _eye(n)) @ (G @ Kt)
-    F_theta = F @ theta
-    return F_theta - ((F_theta @ K - F - _eye(n)) @ G) @ Kt
-
-
-def _exact_single(theta: np.ndarray, K: np.ndarray, c: float, y: float, law: str) -> np.ndarray:
-    # The formulas of _exact_batch for one (m, n) matrix, with ndarray.dot (the hot path).
-    m, n = K.shape
-    Kt = K.T
-    if m <= n:
-        F, G = _exp_blocks(K.dot(Kt), c, y)
-        eye = _CONSTANTS[m].eye
-        if law == "right":
-            return theta - Kt.dot(G).dot(K.dot(theta) - eye)
-        if law == "left":
-            return theta.dot(F) + Kt.dot(G)
-        theta_F = theta.dot(F)
-        return theta_F - Kt.dot(G.dot(K.dot(theta_F) - F - eye))
-    F, G = _exp_blocks(Kt.dot(K), c, y)
-    eye = _CONSTANTS[n].eye
-    if law == "right":
-        return F.dot(theta) + G.dot(Kt)
-    if law == "left":
-        return theta - (theta.dot(K) - eye).dot(G.dot(Kt))
-    F_theta = F.dot(theta)
-    return F_theta - (F_theta.dot(K) - F - eye).dot(G).dot(Kt)
 
 
 def _euler(theta, K, gamma, dt, law, n_sub):
@@ -465,7 +323,7 @@ class FilteredInverse:
         """
         if type(K) is not np.ndarray or K.dtype != np.float64:
             K = np.asarray(K, dtype=float)
-        if K.shape[-2:] != self._shape_K:
+        if K.shape != self._shape_K and K.shape[-2:] != self._shape_K:  # the first test: no slice
             raise ShapeError("K", K.shape, f"(..., {self.m}, {self.n})")
         if type(dt) is not float or not dt > 0.0 or dt == math.inf:  # checked in full off the fast path
             dt = check_scalar("dt", dt, low=0.0, low_inclusive=False)
@@ -473,8 +331,10 @@ class FilteredInverse:
             new = integrate_scalar_single(self._theta, K, self.gamma, dt, self.law, self.integrator)
         else:
             new = integrate_theta(self._theta, K, self.gamma, dt, self.law, self.integrator)
-        # One reduction over the result: a NaN or inf in K, or one produced by the update, lands there.
-        if not math.isfinite(float(new.sum())) and not np.all(np.isfinite(new)):
+        # One product over the result (cheaper than .sum()): a NaN or inf produced by the update lands there
+        # (as does an overflow of the squares, which the full check below then tells apart).
+        flat = new.ravel("K")
+        if not math.isfinite(flat.dot(flat)) and not np.all(np.isfinite(new)):
             if not np.all(np.isfinite(K)):
                 raise InvalidParameterError("K", K, "finite values (no NaN or inf)")
             raise NumericalError("the FI update produced non-finite values; Theta was left unchanged")

@@ -21,6 +21,8 @@ from typing import Any
 import viser
 
 from app.guard import viser_hooks
+from app.guard.broadcast import SharedEncoder
+from app.guard.elastic_executor import ElasticExecutor
 from app.guard.inbound import ClientState, DroppedMessageError, InboundFilter, InboundLimits
 from app.guard.origin import OriginPolicy
 from app.guard.token_bucket import Clock, KeyedBuckets, RateLimit
@@ -79,6 +81,10 @@ class Guard:
         self.inbound = InboundFilter(server, limits.inbound, clock, self._widget_limits, self._notify_rate_limited)
         self._trim = _malloc_trim()
         self._watchdog: Any = None
+        self.encoder = SharedEncoder()
+        self.executor = ElasticExecutor()
+        """Runs viser's callbacks; its idle threads end (see :mod:`app.guard.elastic_executor`)."""
+        """Encodes each broadcast window once for all clients (see :mod:`app.guard.broadcast`)."""
 
     # -- public API ------------------------------------------------------------------------------------------
 
@@ -137,6 +143,8 @@ class Guard:
         for buckets in list(self._widget_limits.values()):
             buckets.forget(state.client_id)
         self._notices.forget_where(lambda key: key[0] == state.client_id)
+        if not self._clients:
+            self.encoder.clear()
         if not self._clients and self._trim is not None:
             # The scene each client downloaded went through several multi-MB buffers; glibc keeps freed
             # memory mapped, so without this the server's RSS stays at the high-water mark of the last burst.
@@ -244,6 +252,8 @@ def install_guard(
     guard = Guard(server, policy, limits or GuardLimits(), clock)
     viser_hooks.add_first_connect_callback(server, guard._on_connect)
     viser_hooks.add_disconnect_callback(server, guard._on_disconnect)
+    viser_hooks.share_broadcast_encoding(server, guard.encoder)
+    viser_hooks.replace_thread_executor(server, guard.executor)
     return guard
 
 

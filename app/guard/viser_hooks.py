@@ -9,6 +9,7 @@ demo unguarded. Nothing else in ``app.guard`` touches a name starting with an un
 
 from __future__ import annotations
 
+import hashlib
 import inspect
 from collections.abc import Awaitable, Callable
 from typing import Any
@@ -44,6 +45,9 @@ def check_hook_points(server: viser.ViserServer) -> None:
             server.scene, "_handle_from_transform_controls_name", None
         ),
         "SceneApi._owner_id": getattr(server.scene, "_owner_id", None),
+        "ViserServer._thread_executor": getattr(server, "_thread_executor", None),
+        "GuiApi._thread_executor": getattr(server.gui, "_thread_executor", None),
+        "SceneApi._thread_executor": getattr(server.scene, "_thread_executor", None),
     }
     missing = [name for name, value in required.items() if value is None]
     # The guard filters what the receive loop reads by wrapping the connection's recv(): the loop must
@@ -57,6 +61,8 @@ def check_hook_points(server: viser.ViserServer) -> None:
         > handler_source.index("for cb in self._client_connect_cb")
     ):
         missing.append("WebsockServer registering the raw connection before the connect callbacks")
+    if _source_digest(_ORIGINAL_PRODUCER) != PRODUCER_DIGEST:
+        missing.append("viser.infra._infra._message_producer as in viser 1.1.1 (share_broadcast_encoding mirrors it)")
     if missing:
         raise GuardHookError(
             f"viser {viser.__version__} lacks what the websocket guard hooks into (written for viser "
@@ -151,3 +157,62 @@ def outgoing_buffer_sizes(server: viser.ViserServer) -> tuple[int, dict[int, int
         cid: len(state.message_buffer.message_from_id) for cid, state in websock._client_state_from_id.items()
     }
     return len(websock._broadcast_buffer.message_from_id), per_client
+
+
+# -- one encoding per broadcast window (app.guard.broadcast) ----------------------------------------------------
+
+_ORIGINAL_PRODUCER = viser_infra._message_producer
+PRODUCER_DIGEST = "8283328d06cfa014576888930c49a857a2d79892dc89f9694444895945018ea3"
+"""sha256 of viser 1.1.1's ``_message_producer`` source: the loop :func:`_shared_producer` mirrors line by line."""
+_ENCODER_ATTRIBUTE = "_fi_demo_shared_encoder"
+
+append_aligned_buffers = viser_infra._append_aligned_buffers
+"""viser's 8-byte-aligned layout of the binary buffers after the msgpack part of a frame."""
+
+
+def _source_digest(function: Callable) -> str:
+    return hashlib.sha256(inspect.getsource(function).encode()).hexdigest()
+
+
+def share_broadcast_encoding(server: viser.ViserServer, encoder: Any) -> None:
+    """Send every client the frames ``encoder`` (a :class:`app.guard.broadcast.SharedEncoder`) makes.
+
+    viser's ``ws_handler`` looks up the module-level ``_message_producer`` once per connection; it is replaced
+    (once per process) by :func:`_shared_producer`, which behaves exactly as viser's for every buffer except
+    the broadcast buffer of a server passed here, whose windows it encodes through the shared encoder.
+    """
+    setattr(server._websock_server._broadcast_buffer, _ENCODER_ATTRIBUTE, encoder)
+    viser_infra._message_producer = _shared_producer
+
+
+async def _shared_producer(websocket: Any, buffer: Any, client_id: int, backlog_done_message: Any = None) -> None:
+    """viser 1.1.1's ``_message_producer`` with the window's encoding taken from the shared encoder."""
+    encoder = getattr(buffer, _ENCODER_ATTRIBUTE, None)
+    if encoder is None:  # a per-client buffer (its messages go to one client only), or an unguarded server
+        await _ORIGINAL_PRODUCER(websocket, buffer, client_id, backlog_done_message)
+        return
+    window_generator = buffer.window_generator(client_id, backlog_done_message=backlog_done_message)
+    last_stamp = 0.0
+    try:
+        while not buffer.done:
+            try:
+                outgoing = await window_generator.__anext__()
+            except StopAsyncIteration:
+                break
+            frame, last_stamp = encoder.frame(outgoing, last_stamp)
+            await websocket.send(frame)
+    finally:
+        await window_generator.aclose()  # as viser does: run the generator's cleanup now, not at GC
+
+
+def replace_thread_executor(server: viser.ViserServer, executor: Any) -> None:
+    """Run viser's callbacks on ``executor`` instead of its ``ThreadPoolExecutor(32)`` (whose threads never end).
+
+    The server's GUI and scene APIs keep the executor they were built with; each new client's takes the
+    server's at connection time.
+    """
+    old = server._thread_executor
+    server._thread_executor = executor
+    server.gui._thread_executor = executor
+    server.scene._thread_executor = executor
+    old.shutdown(wait=False)  # lets the threads it may have started end once idle

@@ -42,7 +42,7 @@ def window() -> list:
         _messages.SetPositionMessage("/a", (1.0, 2.0, 3.0)),
         _messages.MeshMessage("/m", mesh_props(vertices, faces)),
         _messages.SetOrientationMessage("/a", (1.0, 0.0, 0.0, 0.0)),
-        _messages.MeshMessage("/n", mesh_props(vertices + 1, faces)),
+        _messages.MeshMessage("/n", mesh_props(vertices + 1, faces[::-1].copy())),  # no buffer equal to another
     ]
 
 
@@ -77,6 +77,23 @@ def test_frame_carries_what_viser_would_send():
     # the second mesh's placeholders index its own buffers, not the first mesh's
     assert inner["messages"][3]["props"]["vertices"]["__binary_index"] == 2
     assert np.frombuffer(buffers[2], np.float32).tolist() == (np.arange(12) + 1).tolist()
+
+
+def test_equal_buffers_travel_once_and_resolve_for_every_placeholder():
+    vertices = np.random.default_rng(1).random((500, 3)).astype(np.float32)
+    faces = (np.arange(1500, dtype=np.uint32) % 500).reshape(500, 3)
+    messages = [_messages.MeshMessage(f"/ghost{i}", mesh_props(vertices, faces)) for i in range(3)]
+    messages.append(_messages.MeshMessage("/other", mesh_props(vertices + 1, faces)))
+    frame, _ = SharedEncoder().frame(messages)
+    inner, buffers = decode(frame)
+    assert len(buffers) == 3  # vertices, faces (shared by the three ghosts), the other mesh's vertices
+    assert len(frame) < 2 * (vertices.nbytes + faces.nbytes) + vertices.nbytes
+    for message, expected in zip(inner["messages"], [vertices] * 3 + [vertices + 1], strict=True):
+        props = message["props"]
+        got = np.frombuffer(buffers[props["vertices"]["__binary_index"]], np.float32).reshape(-1, 3)
+        np.testing.assert_array_equal(got, expected)
+        got_faces = np.frombuffer(buffers[props["faces"]["__binary_index"]], np.uint32).reshape(-1, 3)
+        np.testing.assert_array_equal(got_faces, faces)
 
 
 def test_same_window_is_encoded_once_and_packed_messages_are_reused():
@@ -165,6 +182,26 @@ def test_clients_receive_the_same_frames_and_an_intact_mesh(guarded):
         np.testing.assert_array_equal(got, vertices)
     for c in clients:
         c.close()
+
+
+def test_initial_scene_is_one_frame_with_each_mesh_sent_once(guarded):
+    server, _ = guarded
+    vertices = np.random.default_rng(2).random((3000, 3)).astype(np.float32)
+    faces = (np.arange(9000, dtype=np.uint32) % 3000).reshape(3000, 3)
+    for ghost in range(3):  # like the ghost arms: the same meshes under several roots, between other nodes
+        for k in range(60):
+            server.scene.add_frame(f"/ghost{ghost}/g{k}", show_axes=False)
+        server.scene.add_mesh_simple(f"/ghost{ghost}/g0/mesh", vertices, faces, color=(ghost, 0, 0))
+    client = WsClient(server.get_port(), f"http://127.0.0.1:{server.get_port()}").handshake()
+    frame = client.ws.recv(timeout=10)
+    inner, buffers = decode(frame)
+    meshes = [m for m in inner["messages"] if m["type"] == "MeshMessage"]
+    assert len(meshes) == 3 and any(m["type"] == "ReplayDoneMessage" for m in inner["messages"])
+    assert len(frame) < 1.5 * (vertices.nbytes + faces.nbytes)
+    for message in meshes:
+        got = np.frombuffer(buffers[message["props"]["vertices"]["__binary_index"]], np.float32).reshape(-1, 3)
+        np.testing.assert_array_equal(got, vertices)
+    client.close()
 
 
 def test_callback_threads_end_after_a_burst_of_clients(guarded):

@@ -15,6 +15,7 @@ Used only on the shared (broadcast) buffer, through :func:`app.guard.viser_hooks
 from __future__ import annotations
 
 import collections
+import hashlib
 import time
 import weakref
 from collections.abc import Sequence
@@ -94,6 +95,7 @@ class SharedEncoder:
     def _encode(self, outgoing: Sequence[Any], stamp: float) -> bytes:
         binary_buffers: list[memoryview] = []
         messages = [self._packed_or_dict(message, binary_buffers) for message in outgoing]
+        binary_buffers = _deduplicate(messages, binary_buffers)
         inner = msgspec.msgpack.encode(
             {
                 "messages": messages,
@@ -132,3 +134,37 @@ class SharedEncoder:
         entry = self._packed.get(key)
         if entry is not None and entry[0] is ref:
             del self._packed[key]
+
+
+def _deduplicate(messages: list[Any], binary_buffers: list[memoryview]) -> list[memoryview]:
+    """Send each distinct binary buffer of a frame once; placeholders of equal buffers share its index.
+
+    The ghost arms are the main arm's meshes in other colours: their vertex and face arrays are equal byte for
+    byte, and the three ghosts' meshes travel in one frame of the initial scene (3 x 1.9 MB for a UR5). viser's
+    browser client turns every placeholder into a typed-array view of the frame at the buffer's offset
+    (``replaceBinaryPlaceholders`` in its ``BinaryMessageDecode.ts``), so two placeholders may name one buffer;
+    viser's own recordings (``StateSerializer.serialize``) deduplicate the same way. Only buffers whose size
+    occurs more than once are hashed.
+    """
+    sizes = collections.Counter(b.nbytes for b in binary_buffers)
+    if all(count == 1 for count in sizes.values()):
+        return binary_buffers
+    unique: list[memoryview] = []
+    remap: list[int] = []
+    index_of: dict[tuple[int, bytes], int] = {}
+    for buffer in binary_buffers:
+        if sizes[buffer.nbytes] == 1:
+            remap.append(len(unique))
+            unique.append(buffer)
+            continue
+        key = (buffer.nbytes, hashlib.sha256(buffer).digest())
+        if key not in index_of:
+            index_of[key] = len(unique)
+            unique.append(buffer)
+        remap.append(index_of[key])
+    if len(unique) == len(binary_buffers):
+        return binary_buffers
+    for message in messages:
+        if isinstance(message, dict):  # packed messages (msgspec.Raw) carry no binary buffer
+            viser_hooks.remap_binary_placeholders(message, remap)
+    return unique

@@ -38,6 +38,9 @@ def check_hook_points(server: viser.ViserServer) -> None:
         "WebsockServer._client_disconnect_cb": getattr(websock, "_client_disconnect_cb", None),
         "WebsockServer._live_connections": getattr(websock, "_live_connections", None),
         "WebsockServer._broadcast_buffer": getattr(websock, "_broadcast_buffer", None),
+        "AsyncMessageBuffer.max_window_size": getattr(
+            getattr(websock, "_broadcast_buffer", None), "max_window_size", None
+        ),
         "WebsockServer._client_state_from_id": getattr(websock, "_client_state_from_id", None),
         "WebsockServer._background_event_loop": getattr(websock, "_background_event_loop", None),
         "GuiApi._gui_input_handle_from_uuid": getattr(server.gui, "_gui_input_handle_from_uuid", None),
@@ -165,9 +168,13 @@ _ORIGINAL_PRODUCER = viser_infra._message_producer
 PRODUCER_DIGEST = "8283328d06cfa014576888930c49a857a2d79892dc89f9694444895945018ea3"
 """sha256 of viser 1.1.1's ``_message_producer`` source: the loop :func:`_shared_producer` mirrors line by line."""
 _ENCODER_ATTRIBUTE = "_fi_demo_shared_encoder"
+BROADCAST_WINDOW_MESSAGES = 2048
+"""Most messages in one broadcast frame (viser: 128)."""
 
 append_aligned_buffers = viser_infra._append_aligned_buffers
 """viser's 8-byte-aligned layout of the binary buffers after the msgpack part of a frame."""
+remap_binary_placeholders = viser_infra._remap_binary_placeholder_indices
+"""viser's rewrite of a serialised message's ``__binary_index`` placeholders through a list (in place)."""
 
 
 def _source_digest(function: Callable) -> str:
@@ -181,7 +188,12 @@ def share_broadcast_encoding(server: viser.ViserServer, encoder: Any) -> None:
     (once per process) by :func:`_shared_producer`, which behaves exactly as viser's for every buffer except
     the broadcast buffer of a server passed here, whose windows it encodes through the shared encoder.
     """
-    setattr(server._websock_server._broadcast_buffer, _ENCODER_ATTRIBUTE, encoder)
+    buffer = server._websock_server._broadcast_buffer
+    setattr(buffer, _ENCODER_ATTRIBUTE, encoder)
+    # viser cuts windows at 128 messages: the initial scene (~430 messages for a UR5 and its ghosts) then
+    # spans several frames, and equal mesh buffers in different frames cannot be sent once. A window of the
+    # whole scene lets the encoder send every distinct buffer once; live windows stay far below this.
+    buffer.max_window_size = max(buffer.max_window_size, BROADCAST_WINDOW_MESSAGES)
     viser_infra._message_producer = _shared_producer
 
 

@@ -3,7 +3,8 @@
 ``Demo`` wires the session layer (:mod:`app.session`: the runner thread, 1 kHz, the only writer of
 simulation state) to the view (:mod:`app.view`: scene, panel, plots, which read nothing but frames and
 send nothing but commands), and runs a render thread that shows the latest frame in the scene at up to
-``RENDER_HZ`` and refreshes the panel and plots at ``PANEL_HZ``. Browsers can connect and leave at any
+``RENDER_HZ`` (fewer with many browsers or while the simulation is behind: :func:`render_hz`) and refreshes
+the panel and plots at ``PANEL_HZ``. Browsers can connect and leave at any
 time: they all see the one shared scene.
 
 While no browser is connected the demo idles (issue 12, item 8): the runner steps nothing and the render
@@ -32,6 +33,11 @@ logger = logging.getLogger(__name__)
 RENDER_HZ = 60.0
 SLOW_RENDER_HZ = 20.0
 """Render rate while the simulation falls behind real time: the view gives way to the simulation."""
+CLIENT_FRAMES_PER_S = 1500.0
+"""Frames per second sent over all browsers together: with many browsers each gets fewer (benchmarks/load.py:
+the sends share the interpreter with the 1 kHz simulation, so past ~25 browsers they are slowed, not it)."""
+MIN_RENDER_HZ = 10.0
+"""The render rate never drops below this, whatever the load."""
 PANEL_HZ = 4.0
 IDLE_PERIOD = 0.5
 """Seconds between two looks of the render thread while nobody is connected."""
@@ -39,6 +45,19 @@ ROBOT_SWITCHES_PER_S = 0.5
 """Sustained robot switches per browser and second (after a burst of 3): each one loads a model."""
 EXPORTS_PER_S = 0.2
 """Sustained CSV exports per browser and second (after a burst of 2): each one serialises the whole run."""
+
+
+def render_hz(clients: int, behind: bool) -> float:
+    """Scene updates per second for ``clients`` browsers, while the simulation is ``behind`` real time or not.
+
+    ``RENDER_HZ`` for up to ``CLIENT_FRAMES_PER_S / RENDER_HZ`` browsers (25), then fewer so that the frames
+    sent over all browsers stay within ``CLIENT_FRAMES_PER_S`` (50 browsers: 30 Hz), never below
+    ``MIN_RENDER_HZ``; at most ``SLOW_RENDER_HZ`` while behind.
+    """
+    hz = min(RENDER_HZ, CLIENT_FRAMES_PER_S / max(1, clients))
+    if behind:
+        hz = min(hz, SLOW_RENDER_HZ)
+    return max(MIN_RENDER_HZ, hz)
 
 
 class Demo:
@@ -144,7 +163,9 @@ class Demo:
             # Both threads share one interpreter (and its lock): when the machine cannot keep up, drawing less
             # often leaves the CPU to the 1 kHz simulation, so the arm moves in real time, only less smoothly.
             behind = frame.playing and 0.0 < frame.rtf < 0.95 * frame.time_scale
-            period = 1.0 / (SLOW_RENDER_HZ if behind else RENDER_HZ)
+            with self._clients_lock:
+                clients = len(self._clients)
+            period = 1.0 / render_hz(clients, behind)
             panel = start - self._last_panel >= 1.0 / PANEL_HZ
             if panel:
                 self._last_panel = start

@@ -5,7 +5,7 @@ process (so their memory is not counted as the server's). Phases: 50 clients joi
 ``--hold`` s; clients join and leave at random for ``--churn`` s; the count steps up until the clients
 receive frames markedly slower than a lone one; one client stops reading (a stalled tab). Prints a table:
 server RSS and threads before/after, download per client, real-time factor (the runner's ``rtf``), frames/s
-per client, what the guard refused.
+per client, what the guard refused, how many broadcast frames were encoded once and sent to several clients.
 
     PYTHONPATH=. python benchmarks/load.py            # 30 s hold, 3 min churn, steps to 150 clients
     PYTHONPATH=. python benchmarks/load.py --quick    # ~1 min
@@ -255,6 +255,14 @@ def run(args: argparse.Namespace) -> None:
             rows.append(("final RSS / threads", f"{rss_mb():.0f} MB / {threads()}"))
         if guard is not None:
             rows.append(("guard: refused / dropped", f"{guard.refused} / {guard.dropped}"))
+            encoder = guard.encoder
+            total = max(1, encoder.encoded + encoder.shared)
+            rows.append(
+                (
+                    "broadcast frames encoded / sent again",
+                    f"{encoder.encoded} / {encoder.shared} ({encoder.shared / total:.0%} of sends not re-encoded)",
+                )
+            )
     finally:
         parent.send(("quit",))
         proc.join(10)

@@ -36,6 +36,8 @@ SLOW_RENDER_HZ = 20.0
 CLIENT_FRAMES_PER_S = 1500.0
 """Frames per second sent over all browsers together: with many browsers each gets fewer (benchmarks/load.py:
 the sends share the interpreter with the 1 kHz simulation, so past ~25 browsers they are slowed, not it)."""
+BEHIND_CLIENT_FRAMES_PER_S = 500.0
+"""The same budget while the simulation is behind real time (50 browsers: 10 Hz each)."""
 MIN_RENDER_HZ = 10.0
 """The render rate never drops below this, whatever the load."""
 PANEL_HZ = 4.0
@@ -52,11 +54,10 @@ def render_hz(clients: int, behind: bool) -> float:
 
     ``RENDER_HZ`` for up to ``CLIENT_FRAMES_PER_S / RENDER_HZ`` browsers (25), then fewer so that the frames
     sent over all browsers stay within ``CLIENT_FRAMES_PER_S`` (50 browsers: 30 Hz), never below
-    ``MIN_RENDER_HZ``; at most ``SLOW_RENDER_HZ`` while behind.
+    ``MIN_RENDER_HZ``; while behind, at most ``SLOW_RENDER_HZ`` and within ``BEHIND_CLIENT_FRAMES_PER_S``.
     """
-    hz = min(RENDER_HZ, CLIENT_FRAMES_PER_S / max(1, clients))
-    if behind:
-        hz = min(hz, SLOW_RENDER_HZ)
+    n = max(1, clients)
+    hz = min(SLOW_RENDER_HZ, BEHIND_CLIENT_FRAMES_PER_S / n) if behind else min(RENDER_HZ, CLIENT_FRAMES_PER_S / n)
     return max(MIN_RENDER_HZ, hz)
 
 

@@ -18,7 +18,7 @@ import collections
 import hashlib
 import time
 import weakref
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import msgspec
@@ -49,6 +49,7 @@ class SharedEncoder:
         self._frame_bytes = 0
         # id(message) -> (weak reference to it, its packed msgpack or _BINARY); an entry leaves with its message.
         self._packed: dict[int, tuple[weakref.ref, Any]] = {}
+        self._digests: dict[int, tuple[weakref.ref, bytes]] = {}  # id(numpy array) -> (weak reference, sha256)
         self._zstd = zstandard.ZstdCompressor(level=1)  # viser's level
         self.encoded = 0
         """Frames encoded so far."""
@@ -95,7 +96,7 @@ class SharedEncoder:
     def _encode(self, outgoing: Sequence[Any], stamp: float) -> bytes:
         binary_buffers: list[memoryview] = []
         messages = [self._packed_or_dict(message, binary_buffers) for message in outgoing]
-        binary_buffers = _deduplicate(messages, binary_buffers)
+        binary_buffers = _deduplicate(messages, binary_buffers, self._digest)
         inner = msgspec.msgpack.encode(
             {
                 "messages": messages,
@@ -130,13 +131,31 @@ class SharedEncoder:
         self._packed[key] = (ref, packed)
         return as_dict
 
-    def _forget(self, key: int, ref: weakref.ref) -> None:
-        entry = self._packed.get(key)
+    def _forget(self, key: int, ref: weakref.ref, table: dict | None = None) -> None:
+        table = self._packed if table is None else table
+        entry = table.get(key)
         if entry is not None and entry[0] is ref:
-            del self._packed[key]
+            del table[key]
+
+    def _digest(self, buffer: memoryview) -> bytes:
+        """sha256 of a binary buffer, computed once per numpy array (a mesh is hashed once, not per client)."""
+        owner = buffer.obj
+        entry = self._digests.get(id(owner))
+        if entry is not None and entry[0]() is owner:
+            return entry[1]
+        digest = hashlib.sha256(buffer).digest()
+        key = id(owner)
+        try:
+            ref = weakref.ref(owner, lambda r, key=key: self._forget(key, r, self._digests))
+        except TypeError:  # not weak-referenceable: hash it again next time
+            return digest
+        self._digests[key] = (ref, digest)
+        return digest
 
 
-def _deduplicate(messages: list[Any], binary_buffers: list[memoryview]) -> list[memoryview]:
+def _deduplicate(
+    messages: list[Any], binary_buffers: list[memoryview], digest: Callable[[memoryview], bytes]
+) -> list[memoryview]:
     """Send each distinct binary buffer of a frame once; placeholders of equal buffers share its index.
 
     The ghost arms are the main arm's meshes in other colours: their vertex and face arrays are equal byte for
@@ -157,7 +176,7 @@ def _deduplicate(messages: list[Any], binary_buffers: list[memoryview]) -> list[
             remap.append(len(unique))
             unique.append(buffer)
             continue
-        key = (buffer.nbytes, hashlib.sha256(buffer).digest())
+        key = (buffer.nbytes, digest(buffer))
         if key not in index_of:
             index_of[key] = len(unique)
             unique.append(buffer)

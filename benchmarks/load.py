@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import multiprocessing
+import os
 import random
 import statistics
 import threading
@@ -52,6 +53,12 @@ def rss_mb() -> float:
 
 def threads() -> int:
     return proc_status("Threads")
+
+
+def cpu_seconds() -> float:
+    """CPU time of this process (the server; the clients run in a child), user + system, s."""
+    fields = Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 # -- the client process --------------------------------------------------------------------------------------
@@ -194,14 +201,18 @@ def run(args: argparse.Namespace) -> None:
         time.sleep(2.0)  # the runner settles
         rss0, threads0 = rss_mb(), threads()
         rows += [("server RSS before clients", f"{rss0:.0f} MB"), ("threads before", str(threads0))]
+        rows.append(("load average (1 min) at the start", f"{os.getloadavg()[0]:.1f}"))
         with Sampler(demo) as sampler:
             sampler.window()
             elapsed, ok, download = ask("join", args.burst)
             rows.append((f"{args.burst} clients join at once", f"{ok} served in {elapsed:.1f} s"))
             rows.append(("download per new client", f"{download / 1e6:.1f} MB"))
+            cpu0, wall0 = cpu_seconds(), time.monotonic()
             rates, _ = ask("rates", args.hold)
+            cpu = (cpu_seconds() - cpu0) / (time.monotonic() - wall0)
             rtf, peak = sampler.window()
             rows.append((f"hold {args.hold:.0f} s: RTF median (min)", fmt_rtf(rtf)))
+            rows.append(("hold: server CPU, % of one core", f"{cpu:.0%}"))
             rows.append(("hold: frames/s per client, median", f"{statistics.median(rates) if rates else 0:.1f}"))
             rows.append(("hold: peak RSS / threads", f"{peak:.0f} MB / {threads()}"))
             ask("leave", args.burst)
@@ -255,7 +266,8 @@ def run(args: argparse.Namespace) -> None:
             rows.append(("final RSS / threads", f"{rss_mb():.0f} MB / {threads()}"))
         if guard is not None:
             rows.append(("guard: refused / dropped", f"{guard.refused} / {guard.dropped}"))
-            encoder = guard.encoder
+        encoder = getattr(guard, "encoder", None)  # app.guard.broadcast (absent without the guard)
+        if encoder is not None:
             total = max(1, encoder.encoded + encoder.shared)
             rows.append(
                 (
@@ -263,6 +275,7 @@ def run(args: argparse.Namespace) -> None:
                     f"{encoder.encoded} / {encoder.shared} ({encoder.shared / total:.0%} of sends not re-encoded)",
                 )
             )
+        rows.append(("load average (1 min) at the end", f"{os.getloadavg()[0]:.1f}"))
     finally:
         parent.send(("quit",))
         proc.join(10)

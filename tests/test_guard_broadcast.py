@@ -227,7 +227,7 @@ def test_changed_producer_fails_loudly(guarded, monkeypatch):
         viser_hooks.check_hook_points(server)
 
 
-def test_unguarded_server_keeps_vipers_own_encoding():
+def test_unguarded_server_keeps_visers_own_encoding():
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         assert getattr(server._websock_server._broadcast_buffer, viser_hooks._ENCODER_ATTRIBUTE, None) is None
@@ -291,7 +291,7 @@ def test_executor_rejects_bad_settings(kwargs, match):
         ElasticExecutor(**kwargs)
 
 
-def test_guard_runs_vipers_callbacks_on_its_executor(guarded):
+def test_guard_runs_visers_callbacks_on_its_executor(guarded):
     server, guard = guarded
     names: list[str] = []
     server.on_client_connect(lambda client: names.append(threading.current_thread().name))

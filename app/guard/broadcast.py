@@ -7,7 +7,8 @@ a second, so with 50 clients the same messages were serialised 85,000 times a se
 to a real-time factor of ~0.5 (benchmarks/load.py). Clients that are caught up receive the very same windows
 (the same messages, in order), so :class:`SharedEncoder` keeps the frames of the last few windows and hands
 the same bytes to every client whose window holds the same messages; a message is packed once even when two
-clients' windows differ (a late joiner, a slow reader). The frame bytes are exactly what viser would send.
+clients' windows differ (a late joiner, a slow reader). Frames keep viser's format and content; only equal
+binary buffers within one frame are sent once (:func:`_deduplicate`).
 
 Used only on the shared (broadcast) buffer, through :func:`app.guard.viser_hooks.share_broadcast_encoding`.
 """
@@ -37,7 +38,8 @@ class SharedEncoder:
 
     Args:
         max_frames: Recent frames kept for other clients.
-        max_bytes: Total size of the kept frames, bytes (the initial scene is a ~1-2 MB frame).
+        max_bytes: Total size of the kept frames, bytes (the UR5 scene is one ~3 MB frame); a frame larger
+            than a quarter of it is sent but not kept.
     """
 
     def __init__(self, max_frames: int = 32, max_bytes: int = 32 * 2**20) -> None:

@@ -15,9 +15,14 @@ the stacked blocks ``[F, G]``), with
   and the per-matrix BLAS call are the cost), so the powers of the unscaled ``c P`` come first, the bound
   is the tighter ``||(c P)^4||_F^(1/4)`` (usually one squaring fewer than the trace), the scale ``2^-s``
   and the Taylor coefficients go into one (2 x 5) coefficient product, a Paterson-Stockmeyer split at
-  ``P^4`` gives ``phi_8`` in one more product and ``T_8 = I - P Gs`` in another. Per-element gains ``c``
-  (an array) cost nothing extra in the products (``c`` is in ``c K^T``); the stiffest element fixes
-  ``s`` for all.
+  ``P^4`` gives ``phi_8`` in one more product and ``T_8 = I - P Gs`` in another. For ``k <= 3`` (the
+  position task) the powers and the squarings are element-last (k, k, B) einsums instead, whose inner
+  loops run over the batch (~0.6x the batched matmul, whose per-matrix call dominates on 3 x 3).
+  Per-element gains ``c`` (an array) cost nothing extra in the products (``c`` is in ``c K^T``); when
+  their bounds ``c_b ||K_b||_F^2`` ask for different squarings, each element gets its own ``s_b`` (the
+  same rule, elementwise): the scale goes into ``c 2^-s_b K^T`` (exact), all elements take the common
+  squarings, and only the elements that need more are gathered (stiffest first, so each further squaring
+  is a prefix of them) and squared on.
 """
 
 from __future__ import annotations
@@ -181,17 +186,28 @@ def _closed_form_single(theta, K, Kh, ws: _Workspace, law: str) -> np.ndarray:
     return out
 
 
-def _batch_powers(shape: tuple[int, ...]) -> np.ndarray:
-    # The powers [I, P, P^2, P^3, P^4] (5, ..., k, k), power-major, kept per thread and shape of K.
+def _batch_powers(shape: tuple[int, ...], last: bool) -> np.ndarray:
+    # The powers [I, P, P^2, P^3, P^4], power-major, kept per thread and shape of K: (5, ..., k, k), or
+    # element-last (5, k, k, B) for small k (see _powers).
+    key = (shape, last)
     spaces = getattr(_LOCAL, "batch_spaces", None)
-    if spaces is None or (len(spaces) >= _MAX_BATCH_SPACES and shape not in spaces):
+    if spaces is None or (len(spaces) >= _MAX_BATCH_SPACES and key not in spaces):
         spaces = _LOCAL.batch_spaces = {}
-    found = spaces.get(shape)
+    found = spaces.get(key)
     if found is None:
         k = min(shape[-2:])
-        found = spaces[shape] = np.zeros((5, *shape[:-2], k, k))
-        found[0] = np.eye(k)
+        if last:
+            found = spaces[key] = np.zeros((5, k, k, math.prod(shape[:-2])))
+            found[0] = np.eye(k)[..., None]
+        else:
+            found = spaces[key] = np.zeros((5, *shape[:-2], k, k))
+            found[0] = np.eye(k)
     return found
+
+
+def _mul_last(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    # Matrix products of element-last stacks (..., k, k, B): inner loops over the batch.
+    return np.einsum("...ijb,jkb->...ikb", a, b, out=out)
 
 
 def _batch_coefficients(s: int) -> np.ndarray:
@@ -205,44 +221,132 @@ def _batch_coefficients(s: int) -> np.ndarray:
     return np.array([[*b[:4], 0.0], [*b[4:], 0.0]])
 
 
-def exact_batch(theta: np.ndarray, K: np.ndarray, c: float | np.ndarray, y: float, law: str) -> np.ndarray:
+def exact_batch(
+    theta: np.ndarray, K: np.ndarray, c: float | np.ndarray, y: float, law: str, y_each: np.ndarray | None = None
+) -> np.ndarray:
     """The exact step over a batch: K (..., m, n), theta (..., n, m), ``c = gamma dt`` scalar or (...).
 
     ``y`` is the largest ``c ||K||_F^2`` of the batch (the bound used when the tighter one is NaN). Powers
     and the state ``[F, G / c]`` are stacked power-major (j, ..., k, k), so that the coefficients are one
     2-D product, a squaring one broadcast product and one contiguous add (elementwise ops on per-element
     slices are slow), and every operand of a product is C-ordered per matrix (NumPy's batched matmul
-    takes a much slower path for transposed views).
+    takes a much slower path for transposed views). With per-element gains, ``y_each`` (...) (each
+    ``c ||K||_F^2``) gives each element its own squarings (:func:`_per_element`) when they differ.
 
     Returns:
         (..., n, m) Theta after the step (a new array).
     """
     m, n = K.shape[-2], K.shape[-1]
     k = min(m, n)
-    c_e = c[..., None, None] if isinstance(c, np.ndarray) else c
     K = np.ascontiguousarray(K)  # a no-op for the usual C-ordered stack (see the docstring)
+    if y_each is not None and isinstance(c, np.ndarray):
+        s_b = np.maximum(MIN_SQUARINGS, np.frexp(y_each * _INV_THETA_MAX)[1])  # squarings() elementwise
+        if s_b.size and s_b.min() != s_b.max():
+            return _per_element(theta, K, c, s_b, law)
+    c_e = c[..., None, None] if isinstance(c, np.ndarray) else c
     Kct = np.multiply(K.swapaxes(-1, -2), c_e, order="C")  # c K^T, C-ordered: G = c Gs below
-    W = _batch_powers(K.shape)
-    P, P2, P4 = W[1], W[2], W[4]
-    np.matmul(K, Kct, out=P) if m <= n else np.matmul(Kct, K, out=P)  # c K K^T or c K^T K
-    np.matmul(P, P, out=P2)
-    np.matmul(W[1:3], P2, out=W[3:])  # [P^3, P^4] = [P, P^2] P^2
+    W, last = _powers(K, Kct)
     # lambda_max(c P) <= ||(c P)^4||_F^(1/4), mostly within a few % (the trace y can be 2x too large).
-    tight = float(np.max(np.einsum("...ij,...ij->...", P4, P4), initial=0.0)) ** 0.125
+    P4 = W[4].reshape(k * k, -1) if last else W[4].reshape(-1, k * k).T
+    tight = float(np.max(np.einsum("ib,ib->b", P4, P4), initial=0.0)) ** 0.125
     s = squarings(min(tight, y) if tight == tight else y)
-    # One (2 x 5) by (5 x everything) product: [Phi_low, Phi_high] of every element.
-    R = _batch_coefficients(s).dot(W.reshape(5, -1)).reshape((2, *W.shape[1:]))
-    S = np.empty((2, *W.shape[1:]))  # [F, Gs] at the scaled step
-    np.matmul(R[1], P4, out=S[1])
+    S = _square(_scaled_step(_batch_coefficients(s), W, last), s, K.shape[:-2], last)
+    return _closed_form_batch(theta, K, Kct, S[0], S[1], law)  # S[1] is G / c (c is in Kct)
+
+
+def _powers(K: np.ndarray, Kct: np.ndarray) -> tuple[np.ndarray, bool]:
+    """``[I, P, P^2, P^3, P^4]`` for ``P = K Kct`` or ``Kct K`` (the smaller), in a per-thread buffer.
+
+    (5, ..., k, k), or element-last (5, k, k, B) for ``k <= 3``: there every later product is an einsum
+    whose inner loops run over the batch (~0.6x the batched matmul, whose per-matrix BLAS call is most of
+    the cost on 3 x 3).
+    """
+    m, n = K.shape[-2], K.shape[-1]
+    k = min(m, n)
+    last = k <= 3
+    W = _batch_powers(K.shape, last)
+    mul = _mul_last if last else np.matmul
+    if last:
+        P = np.matmul(K, Kct) if m <= n else np.matmul(Kct, K)
+        np.copyto(W[1], np.moveaxis(P.reshape(-1, k, k), 0, -1))
+    else:
+        np.matmul(K, Kct, out=W[1]) if m <= n else np.matmul(Kct, K, out=W[1])  # c K K^T or c K^T K
+    mul(W[1], W[1], out=W[2])
+    mul(W[1:3], W[2], out=W[3:])  # [P^3, P^4] = [P, P^2] P^2
+    return W, last
+
+
+def _scaled_step(coefficients: np.ndarray, W: np.ndarray, last: bool) -> np.ndarray:
+    # [F, Gs] (2, ...) at the scaled step from the powers W (5, ...) and the (2, 5) coefficients.
+    mul = _mul_last if last else np.matmul
+    R = coefficients.dot(W.reshape(5, -1)).reshape((2, *W.shape[1:]))  # [Phi_low, Phi_high]
+    S = np.empty((2, *W.shape[1:]))
+    mul(R[1], W[4], out=S[1])
     S[1] += R[0]  # Gs = 2^-s phi_8(X)
-    np.matmul(P, S[1], out=S[0])
-    np.subtract(eye(k), S[0], out=S[0])  # F = I + X phi_8(X) = I - P Gs
+    mul(W[1], S[1], out=S[0])
+    np.subtract(W[0], S[0], out=S[0])  # F = I + X phi_8(X) = I - P Gs
+    return S
+
+
+def _square(S: np.ndarray, s: int, batch: tuple[int, ...], last: bool) -> np.ndarray:
+    """``s`` squarings of the state ``[F, Gs]`` (2, ...): ``F <- F^2``, ``Gs <- Gs (I + F)``.
+
+    Returns:
+        (2, *batch, k, k) the state, C-ordered per matrix (back from the element-last layout for small k).
+    """
+    mul = _mul_last if last else np.matmul
     for _ in range(s):
-        nxt = S @ S[0]  # [F^2, Gs F]
+        nxt = mul(S, S[0])  # [F^2, Gs F]
         nxt[1] += S[1]  # Gs (I + F)
         S = nxt
-    F, G = S[0], S[1]  # G here is G / c (c is in Kct)
-    I_k = eye(k)
+    if last:
+        k = S.shape[1]
+        S = np.ascontiguousarray(np.moveaxis(S, -1, 1)).reshape((2, *batch, k, k))
+    return S
+
+
+def _per_element(theta: np.ndarray, K: np.ndarray, c: np.ndarray, s_b: np.ndarray, law: str) -> np.ndarray:
+    """:func:`exact_batch` with ``s_b`` (...) squarings for each element (for ``y_b = c_b ||K_b||_F^2``).
+
+    The scale goes into ``Kh^T = c 2^-s_b K^T`` (exact in floating point): ``X = -K Kh^T`` and the state
+    ``[F, 2^s_b Gs]`` come out as in :func:`exact_batch` at ``s = 0``, and ``K^T G = Kh^T (2^s_b Gs)``
+    needs no rescaling. After the squarings all take, those beyond go to the elements that need them.
+    """
+    k = min(K.shape[-2:])
+    Kht = np.multiply(K.swapaxes(-1, -2), np.ldexp(c, -s_b)[..., None, None], order="C")
+    done = int(s_b.min())
+    W, last = _powers(K, Kht)
+    S = _square(_scaled_step(_batch_coefficients(0), W, last), done, K.shape[:-2], last)
+    _square_stiff(S.reshape(2, -1, k, k), s_b.ravel(), done)
+    return _closed_form_batch(theta, K, Kht, S[0], S[1], law)
+
+
+def _square_stiff(S: np.ndarray, s_b: np.ndarray, done: int) -> None:
+    """The squarings beyond ``done`` of the elements that need them, in place in S (2, B, k, k).
+
+    Those elements are gathered once, stiffest first, so that every squaring takes a contiguous prefix
+    (a view), and each block goes back to S as soon as it has had its own ``s_b`` squarings.
+    """
+    order = np.argsort(-s_b, kind="stable")[: int(np.count_nonzero(s_b > done))]
+    s_sorted = s_b[order]
+    count = len(order)
+    cur = np.take(S, order, axis=1)
+    nxt = np.empty_like(cur)
+    for i in range(done, int(s_sorted[0])):
+        active = int(np.count_nonzero(s_sorted > i))
+        if active < count:  # these have had their s_b = i squarings
+            S[:, order[active:count]] = cur[:, active:count]
+            count = active
+        np.matmul(cur[:, :count], cur[0, :count], out=nxt[:, :count])
+        nxt[1, :count] += cur[1, :count]
+        cur, nxt = nxt, cur
+    S[:, order[:count]] = cur[:, :count]
+
+
+def _closed_form_batch(theta, K, Kct, F, G, law: str) -> np.ndarray:
+    # The closed forms of the filtered_inverse docstring; G here is G / c (c is in Kct).
+    m, n = K.shape[-2], K.shape[-1]
+    I_k = eye(min(m, n))
     if m <= n:
         if law == "right":  # Theta - K^T G (K Theta - I)
             return theta - Kct @ (G @ (K @ theta - I_k))

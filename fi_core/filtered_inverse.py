@@ -24,9 +24,10 @@ F and G come from scaling and squaring of the augmented exponential
 of ``e^x`` and ``phi1`` at the scaled step ``h = c / 2^s``, then ``s`` squarings (``M(2h) = M(h)^2``). The
 scale is ``s = max(4, ceil(log2(y / 3)))`` for a bound ``y >= c sigma_max^2``: ``c ||K||_F^2`` for one
 robot (the trace is free), ``||(c P)^4||_F^(1/4)`` over a batch (within a few % of ``c sigma_max^2``, where
-it saves a squaring of every element). Scalar error analysis of every mode ``y = c lambda`` from 1e-6 up
-to the bound, for every bound from 1e-6 to ``MAX_STIFFNESS``, in 80-digit arithmetic: the truncation error
-is below 5.2e-11 (at most ~0.13 / 2^(8s) at s = 4; the stiff modes, ``|T_8(-x)| <= 0.09`` for ``x <= 3``,
+it saves a squaring of every element), and each element's own trace under per-element gains. Scalar error
+analysis of every mode ``y = c lambda`` from 1e-6 up to the bound, for every bound from 1e-6 to
+``MAX_STIFFNESS``, in 80-digit arithmetic: the truncation error is below 5.2e-11 (at most ~0.13 / 2^(8s)
+at s = 4; the stiff modes, ``|T_8(-x)| <= 0.09`` for ``x <= 3``,
 are squashed by the squaring rather than amplified, and G of a stiff mode is exact since
 ``G(h) / (I - F(h)) = P^-1`` for the truncated series). In floating point the squarings also amplify the
 rounding of the scaled step by 2^s, so a mode's error is that plus ~1e-16 times the bound: the conditioning
@@ -38,7 +39,7 @@ integrator takes that single Euler step instead (cheapest); over a batch each el
 10^4 sub-steps). A matrix Gamma (SPD, n x n) does not commute with the structure above, so it always uses
 Euler sub-steps sized by ``||Gamma||_2 <= ||Gamma||_inf`` (stable; refused beyond 10^4 sub-steps per
 update). A 1-D gain (B,) gives each element of a batch its own scalar Gamma (one more elementwise product;
-the stiffest element fixes the squarings of all).
+each element takes its own squarings, for its own bound ``c_b ||K_b||_F^2``).
 
 Every function accepts leading batch axes: K (..., m, n), Theta (..., n, m).
 """
@@ -161,18 +162,20 @@ def integrate_theta(
     if isinstance(gamma, np.ndarray) and gamma.ndim == 1:  # per-element gains over the batch
         gamma = _gain_array(gamma, K.shape[:-2])
         c = gamma * dt
-        y = float(np.max(c * bound, initial=0.0))
+        y_each = c * bound
+        y = float(np.max(y_each, initial=0.0))
         gamma_e = gamma[..., None, None]
     else:
         c = float(gamma) * dt
         y = c * float(np.max(bound, initial=0.0))
+        y_each = None
         gamma_e = float(gamma)
     _check_stiffness(gamma, y)
     if integrator == "auto" and y <= EULER_THRESHOLD:
         return _euler(theta, K, gamma_e, dt, law, 1)
     if integrator == "euler":
         return _euler(theta, K, gamma_e, dt, law, _euler_substeps(integrator, y))
-    exact = exact_batch(theta, K, c, y, law)
+    exact = exact_batch(theta, K, c, y, law, y_each)
     if integrator == "auto":
         # Each element takes the step a single robot would take: one Euler step where its own stiffness
         # is below the threshold (so that a batch equals the robots run one by one).

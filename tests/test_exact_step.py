@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import fi_core as fc
+from fi_core.exact_step import squarings
 from fi_core.filtered_inverse import MAX_STIFFNESS, integrate_scalar_single
 
 DT = 1e-3  # s
@@ -100,7 +101,7 @@ def test_per_element_gains_over_a_wide_range_equal_single_robots():
     rng = np.random.default_rng(13)
     K = rng.standard_normal((6, 6, 6))
     theta = rng.standard_normal((6, 6, 6))
-    gammas = np.geomspace(1.0, 1e9, 6)  # the stiffest element fixes the squarings of all
+    gammas = np.geomspace(1.0, 1e9, 6)  # each element takes its own squarings
     got = fc.integrate_theta(theta, K, gammas, DT, "composite", "exact")
     for i, g in enumerate(gammas):
         want = integrate_scalar_single(theta[i], K[i], float(g), DT, "composite", "exact")
@@ -150,3 +151,48 @@ def test_one_K_for_a_batch_of_estimates_equals_one_by_one(law, shape):
     for theta, one in zip(thetas, got, strict=True):
         want = integrate_scalar_single(theta, K, 1e4, DT, law, "exact")
         np.testing.assert_allclose(one, want, rtol=0, atol=1e-10 * max(1.0, np.abs(want).max()))
+
+
+@pytest.mark.parametrize("law", fc.LAWS)
+@pytest.mark.parametrize("shape", [(6, 6), (3, 6), (7, 3)])
+@pytest.mark.parametrize("size", [3, 9])  # 3: as many elements as a 3 x 3 has rows (layouts must not mix)
+def test_elements_with_very_different_gains_each_equal_their_single_robot_step(law, shape, size):
+    rng = np.random.default_rng(21)
+    K = rng.standard_normal((size, *shape))
+    theta = rng.standard_normal((size, *shape[::-1]))
+    gammas = rng.permutation(np.geomspace(1e-1, 1e7, size))  # unsorted: the stiff ones are gathered
+    assert len({squarings(g * DT * np.vdot(k, k)) for g, k in zip(gammas, K, strict=True)}) >= 2
+    got = fc.integrate_theta(theta, K, gammas, DT, law, "exact")
+    for i, g in enumerate(gammas):
+        want = integrate_scalar_single(theta[i], K[i], float(g), DT, law, "exact")
+        np.testing.assert_allclose(got[i], want, rtol=0, atol=1e-10 * max(1.0, np.abs(want).max()))
+
+
+def test_a_nan_element_with_per_element_gains_stays_its_own_and_inf_is_refused():
+    rng = np.random.default_rng(22)
+    K = rng.standard_normal((5, 6, 6))
+    theta = rng.standard_normal((5, 6, 6))
+    gammas = np.geomspace(1e2, 1e6, 5)
+    K[3, 1, 2] = np.nan
+    with np.errstate(invalid="ignore"):
+        got = fc.integrate_theta(theta, K, gammas, DT, "composite", "exact")
+    assert np.all(np.isnan(got[3]))  # NaN does not pass for a number
+    for i in (0, 1, 2, 4):  # and the other elements keep their own exact step
+        want = integrate_scalar_single(theta[i], K[i], float(gammas[i]), DT, "composite", "exact")
+        np.testing.assert_allclose(got[i], want, rtol=0, atol=1e-10 * max(1.0, np.abs(want).max()))
+    K[3, 1, 2] = np.inf
+    with pytest.raises(fc.InvalidParameterError, match=r"invalid gamma=.*gamma dt \|\|K\|\|_F\^2 <= 1e\+20"):
+        fc.integrate_theta(theta, K, gammas, DT, "composite", "exact")
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("shape", [(6, 6), (3, 6)])
+def test_a_batched_update_with_one_non_finite_element_raises_and_keeps_theta(bad, shape):
+    rng = np.random.default_rng(23)
+    theta0 = rng.standard_normal((4, *shape[::-1]))
+    fi = fc.FilteredInverse(shape[1], shape[0], 1e4, theta0=theta0)
+    K = rng.standard_normal((4, *shape))
+    K[2, 0, 1] = bad
+    with np.errstate(all="ignore"), pytest.raises(fc.InvalidParameterError, match=r"invalid (K|gamma)="):
+        fi.update(K, DT)
+    np.testing.assert_array_equal(fi.theta, theta0)

@@ -19,8 +19,8 @@ the stacked blocks ``[F, G]``), with
   position task) the powers and the squarings are element-last (k, k, B) einsums instead, whose inner
   loops run over the batch (~0.6x the batched matmul, whose per-matrix call dominates on 3 x 3).
   Per-element gains ``c`` (an array) cost nothing extra in the products (``c`` is in ``c K^T``); when
-  their bounds ``c_b ||K_b||_F^2`` ask for different squarings, each element gets its own ``s_b`` (the
-  same rule, elementwise): the scale goes into ``c 2^-s_b K^T`` (exact), all elements take the common
+  their bounds ``c_b ||K_b||_F^2`` ask for squarings two or more apart, each element gets its own ``s_b``
+  (the same rule, elementwise): the scale goes into ``c 2^-s_b K^T`` (exact), all elements take the common
   squarings, and only the elements that need more are gathered (stiffest first, so each further squaring
   is a prefix of them) and squared on.
 """
@@ -241,7 +241,9 @@ def exact_batch(
     K = np.ascontiguousarray(K)  # a no-op for the usual C-ordered stack (see the docstring)
     if y_each is not None and isinstance(c, np.ndarray):
         s_b = np.maximum(MIN_SQUARINGS, np.frexp(y_each * _INV_THETA_MAX)[1])  # squarings() elementwise
-        if s_b.size and s_b.min() != s_b.max():
+        # The trace can ask for one squaring more than the tight bound below gives all: per element pays
+        # from a spread of two squarings on.
+        if s_b.size and s_b.max() - s_b.min() >= 2:
             return _per_element(theta, K, c, s_b, law)
     c_e = c[..., None, None] if isinstance(c, np.ndarray) else c
     Kct = np.multiply(K.swapaxes(-1, -2), c_e, order="C")  # c K^T, C-ordered: G = c Gs below

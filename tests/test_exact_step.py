@@ -161,7 +161,8 @@ def test_elements_with_very_different_gains_each_equal_their_single_robot_step(l
     K = rng.standard_normal((size, *shape))
     theta = rng.standard_normal((size, *shape[::-1]))
     gammas = rng.permutation(np.geomspace(1e-1, 1e7, size))  # unsorted: the stiff ones are gathered
-    assert len({squarings(g * DT * np.vdot(k, k)) for g, k in zip(gammas, K, strict=True)}) >= 2
+    s = [squarings(g * DT * np.vdot(k, k)) for g, k in zip(gammas, K, strict=True)]
+    assert max(s) - min(s) >= 2  # each element takes its own squarings (exact_step._per_element)
     got = fc.integrate_theta(theta, K, gammas, DT, law, "exact")
     for i, g in enumerate(gammas):
         want = integrate_scalar_single(theta[i], K[i], float(g), DT, law, "exact")

@@ -16,12 +16,22 @@ block (A B C A B C ...) and reported as medians:
 3. a batch of 1,000 UR5s (fi-demo's batched Simulation against a Python loop over Pinocchio);
 4. a full IK solve to a pose error of 1e-6 from the default configuration.
 
+BLAS runs with one thread (set below, before NumPy loads), as in ``core_benchmark.py``.
+
 Performance claims of the project live in benchmark scripts like this one, never in unit tests.
 """
 
 from __future__ import annotations
 
-import argparse
+import os
+
+# One BLAS thread, set before NumPy loads (as core_benchmark.py does): the products here are tiny, and extra
+# OpenBLAS threads only spin on a shared machine (about 3x slower for the batch). Pinocchio does not use BLAS.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+import argparse  # after the thread settings on purpose
 import statistics
 import sys
 import time

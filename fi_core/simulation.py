@@ -319,32 +319,20 @@ class Simulation:
         total = float(q_new.sum()) + (0.0 if theta_new is None else float(theta_new.sum()))
         if not math.isfinite(total):
             self._check_finite(q_new, theta_new)
-        snap = Snapshot._make(
-            {
-                "t": self._t,
-                "q": q,
-                "q_dot": q_dot,
-                "u_command": u_command,
-                "position": p,
-                "rotation": R_ee,
-                "position_ref": ref.position,
-                "quat_ref": ref.quat,
-                "position_error": e_p,
-                "f": f,
-                "f_limits": f_limits,
-                "joint_limits": prm.joint_limits,
-                "method": prm.method,
-                "K": K,
-                "theta": theta_new,
-                "K_aug": K_aug,
-                "quat_given": quat,
-            }
-        )
-        self._q = q_new
-        if theta_new is not None:
-            self._theta = theta_new
-        self._t += dt
-        return snap
+        fields = {
+            "q_dot": q_dot,
+            "u_command": u_command,
+            "position": p,
+            "rotation": R_ee,
+            "position_error": e_p,
+            "f": f,
+            "f_limits": f_limits,
+            "joint_limits": prm.joint_limits,
+            "K": K,
+            "K_aug": K_aug,
+            "quat_given": quat,
+        }
+        return self._commit(fields, ref, q_new, theta_new, dt)
 
     def _step_lean(self, dt: float) -> Snapshot:
         """:meth:`step` of one robot without secondary objectives: the task on Python floats, one finite check."""
@@ -380,27 +368,26 @@ class Simulation:
             and (theta_new is None or math.isfinite(theta_new.ravel().dot(self._theta_ones)))
         ):
             self._check_finite(q_new, theta_new)
-        snap = Snapshot._make(
-            {
-                "t": self._t,
-                "q": q,
-                "q_dot": u,
-                "u_command": u_command,
-                "position": p,
-                "rotation": R_ee,
-                "position_ref": ref.position,
-                "quat_ref": ref.quat,
-                "position_error": np.array((ex, ey, ez)),
-                "f": self._zero_f,
-                "f_limits": self._zero_f,
-                "joint_limits": None,
-                "method": prm.method,
-                "K": K,
-                "theta": theta_new,
-                "K_aug": K,
-                "quat_given": quat,
-            }
-        )
+        fields = {
+            "q_dot": u,
+            "u_command": u_command,
+            "position": p,
+            "rotation": R_ee,
+            "position_error": np.array((ex, ey, ez)),
+            "f": self._zero_f,
+            "f_limits": self._zero_f,
+            "joint_limits": None,
+            "K": K,
+            "K_aug": K,
+            "quat_given": quat,
+        }
+        return self._commit(fields, ref, q_new, theta_new, dt)
+
+    def _commit(self, fields: dict, ref, q_new: np.ndarray, theta_new: np.ndarray | None, dt: float) -> Snapshot:
+        """The snapshot of the step just computed (``fields`` plus what every step shares), then the new state."""
+        fields.update(t=self._t, q=self._q, position_ref=ref.position, quat_ref=ref.quat, theta=theta_new)
+        fields["method"] = self._params.method
+        snap = Snapshot._make(fields)
         self._q = q_new
         if theta_new is not None:
             self._theta = theta_new

@@ -8,11 +8,11 @@ import socket
 import subprocess
 import sys
 import threading
-import time
 import urllib.request
 from pathlib import Path
 
 import pytest
+from conftest import wait_for
 
 from app import cli, server
 
@@ -99,7 +99,6 @@ def test_command_prints_the_url_and_stops_cleanly_on_ctrl_c():
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     lines: list[str] = []
-    url = None
 
     def read():
         for line in proc.stdout:
@@ -107,14 +106,17 @@ def test_command_prints_the_url_and_stops_cleanly_on_ctrl_c():
 
     reader = threading.Thread(target=read, daemon=True)
     reader.start()
+
+    def served_url() -> str | None:
+        for line in list(lines):
+            match = re.search(r"planar_3r running, open (http://127\.0\.0\.1:\d+)", line)
+            if match:
+                return match.group(1)
+        return None
+
     try:
-        deadline = time.monotonic() + 60
-        while url is None and time.monotonic() < deadline and proc.poll() is None:
-            for line in list(lines):
-                match = re.search(r"planar_3r running, open (http://127\.0\.0\.1:\d+)", line)
-                if match:
-                    url = match.group(1)
-            time.sleep(0.05)
+        wait_for(lambda: served_url() is not None or proc.poll() is not None, timeout=60, every=0.05)
+        url = served_url()
         assert url is not None, "".join(lines) + proc.stderr.read() if proc.poll() is not None else "".join(lines)
         with urllib.request.urlopen(url, timeout=10) as response:
             assert response.status == 200

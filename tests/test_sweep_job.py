@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import wait_for
 
 import fi_core as fc
 from app.sweep import engine, grid, job, scenario
@@ -13,13 +14,8 @@ from app.sweep import engine, grid, job, scenario
 DEADLINE = 60.0  # s: generous, the machine is shared; the tests poll and return as soon as the condition holds
 
 
-def _poll_until(condition, deadline: float = DEADLINE, period: float = 0.01) -> bool:
-    end = time.monotonic() + deadline
-    while time.monotonic() < end:
-        if condition():
-            return True
-        time.sleep(period)  # pacing the poll, not waiting for a result
-    return condition()
+def _poll_until(condition) -> bool:
+    return wait_for(condition, timeout=DEADLINE, every=0.01)
 
 
 @pytest.fixture(scope="module")

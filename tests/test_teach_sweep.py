@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import os
 import re
-import time
 
 import numpy as np
 import pytest
 import viser
+from conftest import wait_for
 
 import fi_core as fc
 from app.demo import Demo
@@ -24,12 +24,14 @@ from app.sweep import job
 
 def wait_sweep(runner: Runner, predicate, timeout: float = 120.0):
     """Apply commands and poll the sweep (through published frames) until ``predicate(frame)`` or the deadline."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        frame = runner.process_pending()
-        if predicate(frame):
-            return frame
-        time.sleep(0.05)
+    seen = {}
+
+    def met() -> bool:
+        seen["frame"] = runner.process_pending()
+        return predicate(seen["frame"])
+
+    if wait_for(met, timeout=timeout, every=0.05):
+        return seen["frame"]
     raise AssertionError(f"sweep: condition not met within {timeout} s ({runner.frame.sweep})")
 
 

@@ -15,6 +15,7 @@ import msgspec
 import viser
 import websockets.sync.client
 import zstandard
+from conftest import wait_for
 from websockets.exceptions import ConnectionClosed
 from websockets.typing import Origin, Subprotocol
 
@@ -129,11 +130,8 @@ def gui_value_update(uuid: str) -> Callable[[dict[str, Any]], bool]:
 
 def wait_until(condition: Callable[[], bool], timeout: float = 10.0, what: str = "condition") -> None:
     """Poll ``condition`` until it holds (raises AssertionError after ``timeout`` seconds)."""
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"{what} not met within {timeout} s")
-        time.sleep(0.01)
+    if not wait_for(condition, timeout=timeout, every=0.01):
+        raise AssertionError(f"{what} not met within {timeout} s")
 
 
 class StalledClient:

@@ -56,9 +56,8 @@ def render_hz(clients: int, behind: bool) -> float:
     sent over all browsers stay within ``CLIENT_FRAMES_PER_S`` (50 browsers: 30 Hz), never below
     ``MIN_RENDER_HZ``; while behind, at most ``SLOW_RENDER_HZ`` and within ``BEHIND_CLIENT_FRAMES_PER_S``.
     """
-    n = max(1, clients)
-    hz = min(SLOW_RENDER_HZ, BEHIND_CLIENT_FRAMES_PER_S / n) if behind else min(RENDER_HZ, CLIENT_FRAMES_PER_S / n)
-    return max(MIN_RENDER_HZ, hz)
+    cap, budget = (SLOW_RENDER_HZ, BEHIND_CLIENT_FRAMES_PER_S) if behind else (RENDER_HZ, CLIENT_FRAMES_PER_S)
+    return max(MIN_RENDER_HZ, min(cap, budget / max(1, clients)))
 
 
 class Demo:

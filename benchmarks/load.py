@@ -55,12 +55,6 @@ def threads() -> int:
     return proc_status("Threads")
 
 
-def cpu_seconds() -> float:
-    """CPU time of this process (the server; the clients run in a child), user + system, s."""
-    fields = Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
 # -- the client process --------------------------------------------------------------------------------------
 
 
@@ -207,9 +201,9 @@ def run(args: argparse.Namespace) -> None:
             elapsed, ok, download = ask("join", args.burst)
             rows.append((f"{args.burst} clients join at once", f"{ok} served in {elapsed:.1f} s"))
             rows.append(("download per new client", f"{download / 1e6:.1f} MB"))
-            cpu0, wall0 = cpu_seconds(), time.monotonic()
+            cpu0, wall0 = time.process_time(), time.monotonic()  # this process: the server
             rates, _ = ask("rates", args.hold)
-            cpu = (cpu_seconds() - cpu0) / (time.monotonic() - wall0)
+            cpu = (time.process_time() - cpu0) / (time.monotonic() - wall0)
             rtf, peak = sampler.window()
             rows.append((f"hold {args.hold:.0f} s: RTF median (min)", fmt_rtf(rtf)))
             rows.append(("hold: server CPU, % of one core", f"{cpu:.0%}"))
@@ -266,8 +260,7 @@ def run(args: argparse.Namespace) -> None:
             rows.append(("final RSS / threads", f"{rss_mb():.0f} MB / {threads()}"))
         if guard is not None:
             rows.append(("guard: refused / dropped", f"{guard.refused} / {guard.dropped}"))
-        encoder = getattr(guard, "encoder", None)  # app.guard.broadcast (absent without the guard)
-        if encoder is not None:
+            encoder = guard.encoder  # app.guard.broadcast
             total = max(1, encoder.encoded + encoder.shared)
             rows.append(
                 (

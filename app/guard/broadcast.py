@@ -124,17 +124,24 @@ class SharedEncoder:
             return message.as_serializable_dict(binary_buffers)
         start = len(binary_buffers)
         as_dict = message.as_serializable_dict(binary_buffers)
-        packed = _BINARY if len(binary_buffers) > start else msgspec.Raw(msgspec.msgpack.encode(as_dict))
-        key = id(message)
-        try:
-            ref = weakref.ref(message, lambda r, key=key: self._forget(key, r))
-        except TypeError:  # not weak-referenceable: do not keep it
+        if len(binary_buffers) > start:
+            self._remember(self._packed, message, _BINARY)
             return as_dict
-        self._packed[key] = (ref, packed)
-        return as_dict
+        packed = msgspec.Raw(msgspec.msgpack.encode(as_dict))  # the same bytes inside any frame
+        self._remember(self._packed, message, packed)
+        return packed
 
-    def _forget(self, key: int, ref: weakref.ref, table: dict | None = None) -> None:
-        table = self._packed if table is None else table
+    def _remember(self, table: dict, obj: Any, value: Any) -> None:
+        """Keep ``value`` for ``obj`` in ``table`` while ``obj`` lives (objects without weak references: not kept)."""
+        key = id(obj)
+        try:
+            ref = weakref.ref(obj, lambda r, key=key: self._forget(table, key, r))
+        except TypeError:
+            return
+        table[key] = (ref, value)
+
+    @staticmethod
+    def _forget(table: dict, key: int, ref: weakref.ref) -> None:
         entry = table.get(key)
         if entry is not None and entry[0] is ref:
             del table[key]
@@ -146,12 +153,7 @@ class SharedEncoder:
         if entry is not None and entry[0]() is owner:
             return entry[1]
         digest = hashlib.sha256(buffer).digest()
-        key = id(owner)
-        try:
-            ref = weakref.ref(owner, lambda r, key=key: self._forget(key, r, self._digests))
-        except TypeError:  # not weak-referenceable: hash it again next time
-            return digest
-        self._digests[key] = (ref, digest)
+        self._remember(self._digests, owner, digest)  # not weak-referenceable: hashed again next time
         return digest
 
 

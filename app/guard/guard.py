@@ -82,9 +82,9 @@ class Guard:
         self._trim = _malloc_trim()
         self._watchdog: Any = None
         self.encoder = SharedEncoder()
+        """Encodes each broadcast window once for all clients (see :mod:`app.guard.broadcast`)."""
         self.executor = ElasticExecutor()
         """Runs viser's callbacks; its idle threads end (see :mod:`app.guard.elastic_executor`)."""
-        """Encodes each broadcast window once for all clients (see :mod:`app.guard.broadcast`)."""
 
     # -- public API ------------------------------------------------------------------------------------------
 
@@ -144,11 +144,11 @@ class Guard:
             buckets.forget(state.client_id)
         self._notices.forget_where(lambda key: key[0] == state.client_id)
         if not self._clients:
-            self.encoder.clear()
-        if not self._clients and self._trim is not None:
-            # The scene each client downloaded went through several multi-MB buffers; glibc keeps freed
-            # memory mapped, so without this the server's RSS stays at the high-water mark of the last burst.
-            self._trim(0)
+            self.encoder.clear()  # first, so that the trim can give the freed frames back
+            if self._trim is not None:
+                # The scene each client downloaded went through several multi-MB buffers; glibc keeps freed
+                # memory mapped, so without this the server's RSS stays at the high-water mark of the last burst.
+                self._trim(0)
 
     async def _refuse(self, raw: Any, reason: str) -> None:
         try:

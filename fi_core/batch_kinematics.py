@@ -57,7 +57,7 @@ def point_kinematics_soa(
 
     Args:
         chain: The chain.
-        soa: Output of ``Chain._frames_soa``.
+        soa: Output of :func:`frames_soa`.
         owner: Index + 1 of the last actuated joint that moves the point (0: none).
         offset: (4, 4) frame of the point (with its link's orientation) in that joint's moved frame.
         rows: 6 for the whole Jacobian, 3 for its linear rows only (a position task needs no more).

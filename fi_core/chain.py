@@ -282,12 +282,10 @@ class Chain:
         q = np.asarray(q, dtype=float)
         if q.ndim == 1:
             return ChainState(self, q, self._joint_frames(q))
-        return ChainState(self, q, None, self._frames_soa(q.reshape(-1, self.n_dof)))
+        return ChainState(self, q, None, frames_soa(self, q.reshape(-1, self.n_dof)))
 
     def _joint_frames(self, q: np.ndarray) -> np.ndarray:
-        """(..., n, 4, 4) moved frames of the actuated joints, for a float array q (..., n)."""
-        if q.ndim != 1:
-            return frames_from_soa(self._frames_soa(q.reshape(-1, self.n_dof)), q.shape[:-1])
+        """(n, 4, 4) moved frames of the actuated joints, for one float configuration q (n,)."""
         n = self.n_dof
         # All local transforms in one product: local_k = O_k + sin(q_k) O_k Z1 + (1 - cos(q_k)) O_k Z2
         # (+ q_k O_k Tz for prismatic joints), written as a linear map of [sin q, cos q (, q)].
@@ -305,10 +303,6 @@ class Chain:
             T = T.dot(L[k])
             frames.append(T)
         return np.array(frames)
-
-    def _frames_soa(self, q: np.ndarray) -> np.ndarray:
-        """(n, 4, 3, B) moved joint frames of a batch q (B, n), batch last (see ``batch_kinematics``)."""
-        return frames_soa(self, q)
 
     def point_kinematics(
         self, state: ChainState, link: int, point: np.ndarray | None = None

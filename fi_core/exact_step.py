@@ -62,6 +62,11 @@ def squarings(y: float) -> int:
     return MIN_SQUARINGS
 
 
+def squarings_each(y: np.ndarray) -> np.ndarray:
+    """:func:`squarings` elementwise, for bounds y (...) of each element of a batch (integers, same shape)."""
+    return np.maximum(MIN_SQUARINGS, np.frexp(y * _INV_THETA_MAX)[1])
+
+
 class _Workspace:
     """Preallocated buffers of the single-robot step for K of shape (m, n), k = min(m, n).
 
@@ -240,7 +245,7 @@ def exact_batch(
     k = min(m, n)
     K = np.ascontiguousarray(K)  # a no-op for the usual C-ordered stack (see the docstring)
     if y_each is not None and isinstance(c, np.ndarray):
-        s_b = np.maximum(MIN_SQUARINGS, np.frexp(y_each * _INV_THETA_MAX)[1])  # squarings() elementwise
+        s_b = squarings_each(y_each)
         # The trace can ask for one squaring more than the tight bound below gives all: per element pays
         # from a spread of two squarings on.
         if s_b.size and s_b.max() - s_b.min() >= 2:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fi_core.batch_kinematics import point_kinematics_soa
+from fi_core.batch_kinematics import frames_soa, point_kinematics_soa
 from fi_core.chain import Chain, ChainState
 from fi_core.exceptions import InvalidParameterError
 
@@ -72,7 +72,7 @@ class PointKinematics:
         """
         owner = self.owner
         if q.ndim != 1:
-            soa = self.chain._frames_soa(q if q.ndim == 2 else q.reshape(-1, self.n))
+            soa = frames_soa(self.chain, q if q.ndim == 2 else q.reshape(-1, self.n))
             p, R, J = point_kinematics_soa(self.chain, soa, owner, self._point_offset, rows)
             if q.ndim != 2:
                 lead = q.shape[:-1]

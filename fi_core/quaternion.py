@@ -209,16 +209,8 @@ def signed_error(quat_desired: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, n
     q = _shepperd_rows(R)  # (4, ...): components first, so that every line below runs on contiguous rows
     qd = quat_desired
     q *= np.where(qd.dot(q.reshape(4, -1)).reshape(q.shape[1:]) < 0, -1.0, 1.0) / np.sqrt(np.sum(q * q, axis=0))
-    (w, x, y, z), (ed, xd, yd, zd) = q, qd.tolist()
-    e_o = np.stack(
-        (
-            xd * w - ed * x - (yd * z - zd * y),
-            yd * w - ed * y - (zd * x - xd * z),
-            zd * w - ed * z - (xd * y - yd * x),
-        ),
-        axis=-1,
-    )  # eq. (34)
-    return np.moveaxis(q, 0, -1), e_o
+    quat = np.moveaxis(q, 0, -1)
+    return quat, orientation_error(qd, quat)  # eq. (34)
 
 
 def orientation_error_batch(quat_desired: np.ndarray, R: np.ndarray) -> np.ndarray | None:
@@ -229,14 +221,7 @@ def orientation_error_batch(quat_desired: np.ndarray, R: np.ndarray) -> np.ndarr
     with ``4 w = 2 sqrt(1 + tr M)``: one product over the batch and a few rows. Accurate while w is not
     small: returns None when some error exceeds 120 degrees (w < 1/2), for :func:`signed_error` to handle.
     """
-    w, x, y, z = quat_desired.tolist()
-    Rd = np.array(
-        (
-            (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-            (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-            (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-        )
-    )  # as_matrix on floats
+    Rd = as_matrix(quat_desired)
     Rs = R.transpose(2, 1, 0)  # Rs[l, j, b] = R[b, j, l] (a contiguous view for the batched kinematics)
     M = Rd.dot(Rs.reshape(3, -1)).reshape(3, 3, -1)  # M[i, j, b] = (R_d R_b^T)[i, j]
     one_tr = 1.0 + M[0, 0] + M[1, 1] + M[2, 2]  # 4 w^2

@@ -352,11 +352,7 @@ class Simulation:
         else:
             quat, K = None, J[:3]
             v = np.array((vx + g[0] * ex, vy + g[1] * ey, vz + g[2] * ez))  # eq. (11)
-        if self._scalar_single and prm.method == "fi":  # the FI, called directly (eqs. 18, 21)
-            theta_new = integrate_scalar_single(self._theta, K, prm.gamma, dt, prm.law, prm.integrator)
-            u = control.modified_control(theta_new, K, v) if prm.modified else control.plain_control(theta_new, v)
-        else:
-            u, theta_new = self._control(K, K, v, dt)
+        u, theta_new = self._control(K, K, v, dt)
         u_command = u
         if prm.joint_speed_limit is not None:
             peak = float(np.max(np.abs(u)))

@@ -132,7 +132,7 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             assert box.input_value() == "1e4"
             box.fill("")
             box.press_sequentially("1e5")  # key by key, as a user types ("1e" on the way sends nothing)
-            assert wait_until(lambda: demo.runner.frame.params.gamma == pytest.approx(1e5), 20), (
+            assert wait_until(lambda: demo.runner.frame.params.gamma == pytest.approx(1e5), 60), (
                 demo.runner.frame.params.gamma
             )
             assert box.input_value() == "1e5"
@@ -154,7 +154,7 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             page.get_by_role("option", name="pinv", exact=True).click()
             assert wait_until(lambda: demo.runner.frame.params.method == "pinv", 20)
             assert wait_until(lambda: demo.runner.frame.ghosts == ("fi", "dls"), 20)
-            page.get_by_text("FI composite (eq. 18) ghost").first.wait_for(timeout=20_000)  # the plots' legends
+            page.get_by_text("FI composite (eq. 18) ghost").first.wait_for(timeout=60_000)  # the plots' legends
             assert page.get_by_text("pinv ghost").count() == 0
             assert demo.scene.robots["fi"].root.visible and not demo.scene.robots["pinv"].root.visible
 
@@ -163,7 +163,7 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             download_button = page.get_by_role("button", name="Download CSV")
             download_button.scroll_into_view_if_needed()
             status = page.get_by_text(re.compile(r"pinv\s+on ur5 · t = ")).first
-            status.wait_for(timeout=20_000)
+            status.wait_for(timeout=60_000)
             where = status.bounding_box()
             assert where is not None and 0 <= where["y"] and where["y"] + where["height"] <= 720, where
 

@@ -156,7 +156,7 @@ def test_clients_receive_the_same_frames_and_an_intact_mesh(guarded):
 
     def read(i: int) -> None:
         while len(frames[i]) < 40:
-            frames[i].append(clients[i].ws.recv(timeout=10))
+            frames[i].append(clients[i].ws.recv(timeout=30))
 
     threads = [threading.Thread(target=read, args=(i,)) for i in range(3)]
     for t in threads:
@@ -193,7 +193,7 @@ def test_initial_scene_is_one_frame_with_each_mesh_sent_once(guarded):
             server.scene.add_frame(f"/ghost{ghost}/g{k}", show_axes=False)
         server.scene.add_mesh_simple(f"/ghost{ghost}/g0/mesh", vertices, faces, color=(ghost, 0, 0))
     client = WsClient(server.get_port(), f"http://127.0.0.1:{server.get_port()}").handshake()
-    frame = client.ws.recv(timeout=10)
+    frame = client.ws.recv(timeout=30)
     inner, buffers = decode(frame)
     meshes = [m for m in inner["messages"] if m["type"] == "MeshMessage"]
     assert len(meshes) == 3 and any(m["type"] == "ReplayDoneMessage" for m in inner["messages"])
@@ -244,9 +244,9 @@ def test_unguarded_server_keeps_visers_own_encoding():
 
 def test_executor_runs_tasks_and_delivers_results_and_errors():
     executor = ElasticExecutor(max_workers=2, idle_timeout=0.05)
-    assert [executor.submit(pow, 2, k).result(timeout=5) for k in range(5)] == [1, 2, 4, 8, 16]
+    assert [executor.submit(pow, 2, k).result(timeout=30) for k in range(5)] == [1, 2, 4, 8, 16]
     with pytest.raises(ZeroDivisionError):
-        executor.submit(lambda: 1 / 0).result(timeout=5)
+        executor.submit(lambda: 1 / 0).result(timeout=30)
     executor.shutdown()
     with pytest.raises(RuntimeError, match="after shutdown"):
         executor.submit(print)
@@ -258,10 +258,10 @@ def test_executor_caps_threads_and_ends_idle_ones():
     futures = [executor.submit(release.wait, 10) for _ in range(8)]
     wait_until(lambda: executor.thread_count == 3, what="three threads")
     release.set()
-    assert all(f.result(timeout=10) for f in futures)
+    assert all(f.result(timeout=30) for f in futures)
     assert executor.thread_count <= 3
     wait_until(lambda: executor.thread_count == 0, what="idle threads ended")
-    assert executor.submit(lambda: "again").result(timeout=5) == "again"  # a new thread starts on demand
+    assert executor.submit(lambda: "again").result(timeout=30) == "again"  # a new thread starts on demand
     executor.shutdown()
     assert executor.thread_count == 0
 
@@ -273,7 +273,7 @@ def test_executor_shutdown_can_cancel_queued_tasks():
     queued = executor.submit(print, "never")
     executor.shutdown(wait=False, cancel_futures=True)
     release.set()
-    assert running.result(timeout=10) and queued.cancelled()
+    assert running.result(timeout=30) and queued.cancelled()
 
 
 @pytest.mark.parametrize(

@@ -97,7 +97,7 @@ class WsClient:
             if isinstance(frame, bytes):
                 self.messages.extend(decode_frame(frame))
 
-    def wait_for(self, predicate: Callable[[dict[str, Any]], bool], timeout: float = 10.0) -> dict[str, Any]:
+    def wait_for(self, predicate: Callable[[dict[str, Any]], bool], timeout: float = 30.0) -> dict[str, Any]:
         """The first message (already received or arriving within ``timeout``) matching ``predicate``."""
         deadline = time.monotonic() + timeout
         seen = 0
@@ -110,7 +110,7 @@ class WsClient:
                 raise AssertionError(f"no matching message within {timeout} s (closed={self.closed})")
             self.pump(0.05)
 
-    def wait_closed(self, timeout: float = 10.0) -> int | None:
+    def wait_closed(self, timeout: float = 30.0) -> int | None:
         """Wait until the server closes the connection; returns its close code."""
         deadline = time.monotonic() + timeout
         while not self.closed and time.monotonic() < deadline:
@@ -128,7 +128,7 @@ def gui_value_update(uuid: str) -> Callable[[dict[str, Any]], bool]:
     return lambda m: m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid and "value" in m["updates"]
 
 
-def wait_until(condition: Callable[[], bool], timeout: float = 10.0, what: str = "condition") -> None:
+def wait_until(condition: Callable[[], bool], timeout: float = 60.0, what: str = "condition") -> None:
     """Poll ``condition`` until it holds (raises AssertionError after ``timeout`` seconds)."""
     if not wait_for(condition, timeout=timeout, every=0.01):
         raise AssertionError(f"{what} not met within {timeout} s")

@@ -240,11 +240,11 @@ def run(args: argparse.Namespace) -> None:
                 rates, _ = ask("rates", 5.0)
                 rtf, peak = sampler.window()
                 median = statistics.median(rates) if rates else 0.0
+                share = f"{median / lone:.0%} of lone" if lone else "the lone client got no frames"
                 rows.append(
                     (
                         f"{target} clients: frames/s median, RTF, RSS",
-                        f"{median:.1f} ({median / lone:.0%} of lone), {fmt_rtf(rtf)}, {peak:.0f} MB,"
-                        f" {len(rates)} connected",
+                        f"{median:.1f} ({share}), {fmt_rtf(rtf)}, {peak:.0f} MB, {len(rates)} connected",
                     )
                 )
             ask("leave", live)

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import time
-
 import pytest
+from polling import wait_for
 
 import robots
 
@@ -29,14 +28,7 @@ def runner(ur5):
     r.stop()
 
 
-def wait_for(predicate, timeout=20.0, every=0.02):
-    """Poll ``predicate`` until true or ``timeout`` s; returns its last value (never a fixed sleep)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(every)
-    return predicate()
+__all__ = ["wait_for"]  # re-exported: the tests import it from here
 
 
 @pytest.fixture(name="wait_for")

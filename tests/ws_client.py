@@ -15,9 +15,13 @@ import msgspec
 import viser
 import websockets.sync.client
 import zstandard
-from conftest import wait_for
 from websockets.exceptions import ConnectionClosed
 from websockets.typing import Origin, Subprotocol
+
+try:
+    from polling import wait_for  # inside tests/ (pytest puts the folder on the path)
+except ImportError:  # from the repository root (benchmarks/load.py)
+    from tests.polling import wait_for
 
 SUBPROTOCOL = Subprotocol(f"viser-v{viser.__version__}")
 

@@ -1,0 +1,20 @@
+"""A bounded poll, the one way the tests (and the load benchmark's client) wait for a condition.
+
+Importable without pytest: ``from polling import wait_for`` inside ``tests/`` (pytest puts it on the path),
+``from tests.polling import wait_for`` from the repository root.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+
+def wait_for(predicate: Callable[[], object], timeout: float = 20.0, every: float = 0.02) -> object:
+    """Poll ``predicate`` until true or ``timeout`` s; returns its last value (never a fixed sleep)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(every)  # pacing the poll, not waiting for a result
+    return predicate()

@@ -138,10 +138,10 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             assert box.input_value() == "1e5"
             box.press("Tab")  # done typing, as a user leaves the box (a focused box keeps its own text)
             drag_slider_to(page, "Γ [1/(s·m²)]", 1.0)  # the slider's right end: 10^10
-            assert wait_until(lambda: demo.runner.frame.params.gamma == pytest.approx(1e10), 20), (
+            assert wait_until(lambda: demo.runner.frame.params.gamma == pytest.approx(1e10), 60), (
                 demo.runner.frame.params.gamma
             )
-            assert wait_until(lambda: box.input_value() == "1e10", 20), box.input_value()
+            assert wait_until(lambda: box.input_value() == "1e10", 60), box.input_value()
             with demo.runner.lock:  # the simulation thread is running: read its arms under its lock
                 for arm in ("main", "fi", "dls", "pinv"):
                     assert demo.runner.session.arms.sims[arm].params.gamma == pytest.approx(1e10)

@@ -68,6 +68,17 @@ MAX_EULER_SUBSTEPS = 10_000
 """Euler sub-steps allowed per update (matrix gains, or ``integrator="euler"``) before refusing."""
 
 
+_NORM2_SAFE = 1e160
+"""The object API checks the result of every update for NaN/inf, except one Euler step that provably has
+none: Theta was finite, K is (its ``y = gamma dt ||K||_F^2`` is finite), and with ``||Theta||_F^2`` and
+``||K||_F^2`` both below this no intermediate of the step exceeds ~1e253 (Gamma <= 1e12), far from overflow
+(1.8e308): the check only has to hold within orders of magnitude, which also covers rounding. One Euler
+step of any law gives ``||Theta'|| <= (1 + 2y) ||Theta|| + 2 sqrt(gamma dt y)`` (with ``||K^T K Theta|| <=
+||K||_F^2 ||Theta||``), so for ``y <= 0.05``: ``||Theta'||^2 <= 1.5 ||Theta||^2 + 50 gamma dt y``. The bound
+is kept from step to step (the next full check resets it to the true value), so the skipped product costs
+one full check every ~900 steps at most."""
+_NORM2_GROWTH, _NORM2_FROM_CY = 1.5, 50.0
+
 _NDARRAY, _FLOAT = np.ndarray, np.dtype(np.float64)  # identity checks: anything else takes the general path
 
 
@@ -196,20 +207,30 @@ def integrate_scalar_single(
     c = gamma * dt
     flat = K.ravel("K")  # a view whatever K's memory order (np.vdot would copy a Fortran-ordered K)
     y = c * float(flat.dot(flat))  # ||K||_F^2 >= sigma_max^2: a cheap, safe bound on the stiffness
-    if y <= EULER_THRESHOLD and integrator == "auto":  # one Euler step: Theta - gamma dt (law's term)
+    if y <= EULER_THRESHOLD and integrator == "auto":
+        return _euler_once(theta, K, gamma, dt, law)
+    return _stiff_single(theta, K, gamma, dt, y, law, integrator)
+
+
+def _euler_once(theta: np.ndarray, K: np.ndarray, gamma: float, dt: float, law: str) -> np.ndarray:
+    # One Euler step, Theta - gamma dt (the law's term), for one robot and a scalar gain.
+    if law == "composite":  # K^T S_r + S_l K^T, eq. (18)
         Kt = K.T
-        if law == "composite":  # K^T S_r + S_l K^T, eq. (18)
-            S_r = K.dot(theta) - eye(K.shape[0])
-            S_l = theta.dot(K) - eye(K.shape[1])
-            return theta - c * (Kt.dot(S_r) + S_l.dot(Kt))
-        return theta + dt * _theta_dot(theta, K, gamma, law)
+        S_r = K.dot(theta) - eye(K.shape[0])
+        S_l = theta.dot(K) - eye(K.shape[1])
+        return theta - (gamma * dt) * (Kt.dot(S_r) + S_l.dot(Kt))
+    return theta + dt * _theta_dot(theta, K, gamma, law)
+
+
+def _stiff_single(theta, K, gamma: float, dt: float, y: float, law: str, integrator: str) -> np.ndarray:
+    # Past one Euler step, for one robot and a scalar gain: y = gamma dt ||K||_F^2 (NaN or inf for a bad K).
     if not y <= MAX_STIFFNESS:  # too stiff, or NaN / inf somewhere in K (y is then NaN or inf)
         if not np.all(np.isfinite(K)):
             raise InvalidParameterError("K", K, "finite values (no NaN or inf)")
         _check_stiffness(gamma, y)
     if integrator == "euler":
         return _euler(theta, K, gamma, dt, law, _euler_substeps(integrator, y))
-    return exact_single(theta, K, c, y, law)
+    return exact_single(theta, K, gamma * dt, y, law)
 
 
 def _check_stiffness(gamma, y: float) -> None:
@@ -307,6 +328,7 @@ class FilteredInverse:
         else:
             self._theta = check_array("theta0", theta0, (self.n, self.m))
         self._single = self._theta.ndim == 2 and not isinstance(self.gamma, np.ndarray)
+        self._norm2 = 0.0 if theta0 is None else math.inf  # a bound on ||Theta||_F^2 (see _NORM2_SAFE)
         self._shape_K = (self.m, self.n)
         return self.theta
 
@@ -324,26 +346,48 @@ class FilteredInverse:
             ShapeError: K is not (..., m, n). InvalidParameterError: NaN/inf in K or a bad dt.
             NumericalError: the update produced NaN/inf (Theta is left unchanged).
         """
-        if type(K) is not np.ndarray or K.dtype != np.float64:
-            K = np.asarray(K, dtype=float)
-        if K.shape != self._shape_K and K.shape[-2:] != self._shape_K:  # the first test: no slice
-            raise ShapeError("K", K.shape, f"(..., {self.m}, {self.n})")
-        if type(dt) is not float or not dt > 0.0 or dt == math.inf:  # checked in full off the fast path
-            dt = check_scalar("dt", dt, low=0.0, low_inclusive=False)
-        if self._single and K.ndim == 2:
-            new = integrate_scalar_single(self._theta, K, self.gamma, dt, self.law, self.integrator)
+        if type(K) is _NDARRAY and K.dtype is _FLOAT and K.shape == self._shape_K and self._single:
+            # The hot case (one float64 K of the right shape, a scalar gain): identity and tuple checks only.
+            if type(dt) is not float or not 0.0 < dt < math.inf:
+                dt = check_scalar("dt", dt, low=0.0, low_inclusive=False)
+            gamma = self.gamma
+            c = gamma * dt
+            flat = K.ravel("K")
+            y = c * float(flat.dot(flat))  # as in integrate_scalar_single: NaN or inf for a bad K
+            if y <= EULER_THRESHOLD and self.integrator == "auto":
+                new = _euler_once(self._theta, K, gamma, dt, self.law)
+                norm2 = self._norm2 * _NORM2_GROWTH + _NORM2_FROM_CY * c * y
+                if norm2 <= _NORM2_SAFE and y <= _NORM2_SAFE * c:  # no product could overflow: finite
+                    new.setflags(write=False)
+                    self._theta, self._norm2 = new, norm2
+                    return new
+            else:
+                new = _stiff_single(self._theta, K, gamma, dt, y, self.law, self.integrator)
         else:
-            new = integrate_theta(self._theta, K, self.gamma, dt, self.law, self.integrator)
+            new = self._update_general(K, dt)
         # One product over the result (cheaper than .sum()): a NaN or inf produced by the update lands there
         # (as does an overflow of the squares, which the full check below then tells apart).
         flat = new.ravel("K")
-        if not math.isfinite(flat.dot(flat)) and not np.all(np.isfinite(new)):
+        norm2 = float(flat.dot(flat))
+        if not math.isfinite(norm2) and not np.all(np.isfinite(new)):
             if not np.all(np.isfinite(K)):
                 raise InvalidParameterError("K", K, "finite values (no NaN or inf)")
             raise NumericalError("the FI update produced non-finite values; Theta was left unchanged")
         new.setflags(write=False)  # returned without a copy: nobody can change the stored estimate
-        self._theta = new
+        self._theta, self._norm2 = new, norm2
         return new
+
+    def _update_general(self, K, dt: float) -> np.ndarray:
+        # Any K (array-like, batched, another dtype), a matrix or per-element gain: full checks.
+        if type(K) is not np.ndarray or K.dtype != np.float64:
+            K = np.asarray(K, dtype=float)
+        if K.shape != self._shape_K and K.shape[-2:] != self._shape_K:  # the first test: no slice
+            raise ShapeError("K", K.shape, f"(..., {self.m}, {self.n})")
+        if type(dt) is not float or not 0.0 < dt < math.inf:
+            dt = check_scalar("dt", dt, low=0.0, low_inclusive=False)
+        if self._single and K.ndim == 2:
+            return integrate_scalar_single(self._theta, K, self.gamma, dt, self.law, self.integrator)
+        return integrate_theta(self._theta, K, self.gamma, dt, self.law, self.integrator)
 
     def right_residual(self, K: np.ndarray) -> np.ndarray:
         """``||K Theta - I_m||_F`` for the current Theta."""

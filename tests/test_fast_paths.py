@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -140,6 +142,46 @@ def test_filtered_inverse_update_is_lean_but_still_checks():
     with pytest.raises(fc.ShapeError, match=r"invalid shape of K: got \(6, 5\)"):
         fi.update(K[:, :5], DT)
     np.testing.assert_array_equal(fi.theta, new)  # the failures left Theta alone
+
+
+@pytest.mark.parametrize("law", fc.LAWS)
+@pytest.mark.parametrize("shape", [(6, 6), (3, 6), (7, 6)])
+def test_the_norm_bound_that_skips_the_finite_check_holds_over_euler_steps(law, shape):
+    # One Euler step skips the NaN/inf product only while its bound on ||Theta||_F^2 stays below the safe
+    # limit; the bound must never fall below the true value (a bound that did could let an overflow through).
+    rng = np.random.default_rng(5)
+    K0 = rng.standard_normal(shape)
+    gamma = 0.049 / (DT * np.vdot(K0, K0))  # just below the one-Euler-step threshold
+    fi = fc.FilteredInverse(shape[1], shape[0], gamma, law=law)
+    theta = np.zeros(shape[::-1])
+    skipped = 0
+    for k in range(400):
+        K = K0 * (1.0 + 0.01 * np.sin(0.1 * k))  # a moving K, slightly past and below the first stiffness
+        if gamma * DT * np.vdot(K, K) > 0.05:
+            K = K0
+        before = fi._norm2
+        new = fi.update(K, DT)
+        theta = fc.integrate_theta(theta, K, gamma, DT, law)
+        np.testing.assert_array_equal(new, theta)  # the same step as the raw function
+        assert fi._norm2 >= np.vdot(new, new) * (1.0 - 1e-12)
+        skipped += fi._norm2 != np.vdot(new, new) and before != math.inf
+    assert skipped > 300  # the check was skipped on most steps: the bound is what was tested above
+
+
+def test_a_huge_estimate_still_takes_the_full_check_and_an_overflow_is_refused():
+    # Theta0 ~ 1e300 with a K small enough for one Euler step: the product overflows, so the step must be
+    # checked (the bound of a given Theta0 is unknown) and refused, leaving Theta alone.
+    K = np.full((6, 6), 1e4)
+    fi = fc.FilteredInverse(6, 6, 1e-8, theta0=np.full((6, 6), 1e300))
+    assert 1e-8 * DT * np.vdot(K, K) <= 0.05
+    with np.errstate(over="ignore"), pytest.raises(fc.NumericalError, match="non-finite values; Theta was left"):
+        fi.update(K, DT)
+    np.testing.assert_array_equal(fi.theta, np.full((6, 6), 1e300))
+    # A bound that grew past the safe limit brings the full check back, which resets the bound.
+    fi = fc.FilteredInverse(6, 6, 1e-8)
+    fi._norm2 = 1e200
+    new = fi.update(K, DT)
+    assert fi._norm2 == np.vdot(new, new)
 
 
 # ------------------------------------------------------------------ per-robot gains

@@ -11,7 +11,8 @@ Run: ``python benchmarks/core_benchmark.py`` (about two minutes; ``--quick`` for
 2. One whole closed-loop step (``Simulation.step``: FK + Jacobian + task + law + integration) of the UR5
    and the Panda (``robots.load``), pose and position tasks, FI (gamma = 1e4) / pinv / DLS, circular
    reference, dt = 1 ms.
-3. A batch of 1,000 UR5s, scalar gains and per-robot gains (``SimulationParams`` fields as (1000,) arrays).
+3. A batch of 1,000 UR5s, scalar gains and per-robot gains (``SimulationParams`` fields as (1000,) arrays:
+   the same values, then a spread of them), and the stiffest gain of the spread as a scalar.
 4. Building a ``Simulation`` for an existing chain.
 
 Measurements are interleaved (every candidate of a table runs one block in turn, over and over) and the
@@ -155,10 +156,23 @@ def step_table(rounds: int, block: int) -> list[tuple]:
 
 
 def batch_table(rounds: int, block: int, size: int = 1000) -> list[tuple]:
+    """Rows (task, gains, us per step, robot-steps/s) for a batch of ``size`` UR5s.
+
+    "per-robot =" gives every robot the scalar run's own gains as (size,) arrays: the cost of per-robot
+    gains themselves. "per-robot spread" is a gain sweep (Gamma 1e3..1e5, Lambda 2..10 1/s): its stiffer
+    robots need more squarings than Gamma = 1e4 (up to those of "scalar 1e5"), which is physics, not
+    overhead.
+    """
     model = robots.load("ur5")
     rng = np.random.default_rng(0)
     q0 = model.q_default + 0.1 * rng.standard_normal((size, model.chain.n_dof))
-    per_robot = {
+    defaults = fc.SimulationParams()
+    same = {
+        "gamma": np.full(size, 1e4),
+        "lambda_p": np.full(size, defaults.lambda_p),
+        "lambda_o": np.full(size, defaults.lambda_o),
+    }
+    spread = {
         "gamma": np.geomspace(1e3, 1e5, size),
         "lambda_p": np.linspace(2.0, 10.0, size),
         "lambda_o": np.linspace(2.0, 10.0, size),
@@ -166,7 +180,9 @@ def batch_table(rounds: int, block: int, size: int = 1000) -> list[tuple]:
     sims = {}
     for task in ("pose", "position"):
         sims[(task, "scalar")] = make_simulation(model, task, "fi", q0)
-        sims[(task, "per-robot")] = make_simulation(model, task, "fi", q0, **per_robot)
+        sims[(task, "per-robot =")] = make_simulation(model, task, "fi", q0, **same)
+        sims[(task, "per-robot spread")] = make_simulation(model, task, "fi", q0, **spread)
+        sims[(task, "scalar 1e5")] = make_simulation(model, task, "fi", q0, gamma=1e5)
     t = interleaved_us({key: (lambda s=s: s.step(DT)) for key, s in sims.items()}, rounds, block)
     return [(task, gains, us, size * 1e6 / us) for (task, gains), us in t.items()]
 
@@ -215,12 +231,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{robot:<7} {task:<9} {method:<7} {us:>8.1f} {1e6 / us:>9,.0f} {us / fi_time[(robot, task)]:>6.2f}")
 
     print()
-    print("Batch of 1,000 UR5s, FI, one Simulation.step for all (gamma = 1e4, or per robot 1e3..1e5)")
-    print(f"{'task':<9} {'gains':<10} {'us/step':>9} {'robot-steps/s':>14} {'x scalar':>9}")
-    batch = batch_table(max(3, rounds // 3), max(3, block // 60))
+    print("Batch of 1,000 UR5s, FI, one Simulation.step for all: gamma = 1e4 as a scalar or as a (1000,) array")
+    print("(per-robot =), a gain sweep over the batch (per-robot spread: gamma 1e3..1e5), and gamma = 1e5")
+    print(f"{'task':<9} {'gains':<17} {'us/step':>9} {'robot-steps/s':>14} {'x scalar':>9}")
+    batch = batch_table(rounds, max(3, block // 60))
     scalar = {task: us for task, gains, us, _ in batch if gains == "scalar"}
     for task, gains, us, rate in batch:
-        print(f"{task:<9} {gains:<10} {us:>9.1f} {rate:>14,.0f} {us / scalar[task]:>9.2f}")
+        print(f"{task:<9} {gains:<17} {us:>9.1f} {rate:>14,.0f} {us / scalar[task]:>9.2f}")
 
     print()
     print("Construction for an existing chain (UR5)")

@@ -64,7 +64,8 @@ def point_kinematics_soa(
 
     Returns:
         ``(p, R, J)``: (B, 3) world positions, (B, 3, 3) ``R_world_link`` (both views of batch-last arrays)
-        and the (B, rows, n) geometric Jacobians (world-aligned, linear rows first, C-contiguous).
+        and the (B, rows, n) geometric Jacobians (world-aligned, linear rows first; C-contiguous for rows=6, a
+        view of (3, n, B) memory for rows=3).
     """
     T = frame_soa(soa, owner, offset)  # (4, 3, B)
     p = T[3]  # (3, B)
@@ -89,7 +90,10 @@ def point_kinematics_soa(
     if pris is not None:  # prismatic columns: [z; 0]
         Js[:3, pris] = z[pris].transpose(1, 0, 2)
         Js[3:, pris] = 0.0
-    return p.T, T[:3].transpose(2, 1, 0), np.ascontiguousarray(Js.transpose(2, 0, 1))
+    # A position task's (B, 3, n) stays a view of the batch-last rows: its exact FI step runs element-last
+    # (exact_step._exact_last), and so do the modified law's einsums; the pose task's products want C order.
+    J = Js.transpose(2, 0, 1)
+    return p.T, T[:3].transpose(2, 1, 0), (J if rows == 3 else np.ascontiguousarray(J))
 
 
 def frames_soa(chain: Chain, q: np.ndarray) -> np.ndarray:

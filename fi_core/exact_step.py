@@ -16,8 +16,10 @@ the stacked blocks ``[F, G]``), with
   is the tighter ``||(c P)^4||_F^(1/4)`` (usually one squaring fewer than the trace), the scale ``2^-s``
   and the Taylor coefficients go into one (2 x 5) coefficient product, a Paterson-Stockmeyer split at
   ``P^4`` gives ``phi_8`` in one more product and ``T_8 = I - P Gs`` in another. For ``k <= 3`` (the
-  position task) the powers and the squarings are element-last (k, k, B) einsums instead, whose inner
-  loops run over the batch (~0.6x the batched matmul, whose per-matrix call dominates on 3 x 3).
+  position task) the whole step is element-last (every stack (..., B)) einsums instead, whose inner
+  loops run over the batch (~0.6x the batched matmul, whose per-matrix call dominates on 3 x 3): the batch
+  kinematics hand K over as a view of such memory, the result is one too, and the modified law's einsums
+  then also run over the batch (3x cheaper than over the rows), with no copy between them.
   Per-element gains ``c`` (an array) cost nothing extra in the products (``c`` is in ``c K^T``); when
   their bounds ``c_b ||K_b||_F^2`` ask for squarings two or more apart, each element gets its own ``s_b``
   (the same rule, elementwise): the scale goes into ``c 2^-s_b K^T`` (exact), all elements take the common
@@ -193,7 +195,7 @@ def _closed_form_single(theta, K, Kh, ws: _Workspace, law: str) -> np.ndarray:
 
 def _batch_powers(shape: tuple[int, ...], last: bool) -> np.ndarray:
     # The powers [I, P, P^2, P^3, P^4], power-major, kept per thread and shape of K: (5, ..., k, k), or
-    # element-last (5, k, k, B) for small k (see _powers).
+    # element-last (5, k, k, B) for small k (see _exact_last).
     key = (shape, last)
     spaces = getattr(_LOCAL, "batch_spaces", None)
     if spaces is None or (len(spaces) >= _MAX_BATCH_SPACES and key not in spaces):
@@ -226,6 +228,23 @@ def _batch_coefficients(s: int) -> np.ndarray:
     return np.array([[*b[:4], 0.0], [*b[4:], 0.0]])
 
 
+def _spread_squarings(c, y_each: np.ndarray | None) -> np.ndarray | None:
+    # Per-element squarings (...) when per-element gains ask for squarings two or more apart, else None:
+    # the trace can ask for one squaring more than the tight bound gives all, so a spread of one is not
+    # worth the gathering.
+    if y_each is None or not isinstance(c, np.ndarray):
+        return None
+    s_b = squarings_each(y_each)
+    return s_b if s_b.size and s_b.max() - s_b.min() >= 2 else None
+
+
+def _tight_squarings(P4: np.ndarray, y: float) -> int:
+    # lambda_max(c P) <= ||(c P)^4||_F^(1/4), mostly within a few % (the trace y can be 2x too large);
+    # P4 (k k, B) holds each element's (c P)^4.
+    tight = float(np.max(np.einsum("ib,ib->b", P4, P4), initial=0.0)) ** 0.125
+    return squarings(min(tight, y) if tight == tight else y)
+
+
 def exact_batch(
     theta: np.ndarray, K: np.ndarray, c: float | np.ndarray, y: float, law: str, y_each: np.ndarray | None = None
 ) -> np.ndarray:
@@ -236,56 +255,79 @@ def exact_batch(
     2-D product, a squaring one broadcast product and one contiguous add (elementwise ops on per-element
     slices are slow), and every operand of a product is C-ordered per matrix (NumPy's batched matmul
     takes a much slower path for transposed views). With per-element gains, ``y_each`` (...) (each
-    ``c ||K||_F^2``) gives each element its own squarings (:func:`_per_element`) when they differ.
+    ``c ||K||_F^2``) gives each element its own squarings when they differ. For ``k = min(m, n) <= 3``
+    the whole step runs element-last instead (:func:`_exact_last`).
 
     Returns:
-        (..., n, m) Theta after the step (a new array).
+        (..., n, m) Theta after the step (a new array; for k <= 3 a transposed view of (n, m, B) memory).
     """
     m, n = K.shape[-2], K.shape[-1]
     k = min(m, n)
+    if k <= 3:
+        return _exact_last(theta, K, c, y, law, y_each)
     K = np.ascontiguousarray(K)  # a no-op for the usual C-ordered stack (see the docstring)
-    if y_each is not None and isinstance(c, np.ndarray):
-        s_b = squarings_each(y_each)
-        # The trace can ask for one squaring more than the tight bound below gives all: per element pays
-        # from a spread of two squarings on.
-        if s_b.size and s_b.max() - s_b.min() >= 2:
-            return _per_element(theta, K, c, s_b, law)
+    s_b = _spread_squarings(c, y_each)
+    if s_b is not None:
+        # The scale goes into Kh^T = c 2^-s_b K^T (exact in floating point): X = -K Kh^T and the state
+        # [F, 2^s_b Gs] come out as at s = 0, and K^T G = Kh^T (2^s_b Gs) needs no rescaling.
+        c = np.ldexp(c, -s_b)
     c_e = c[..., None, None] if isinstance(c, np.ndarray) else c
     Kct = np.multiply(K.swapaxes(-1, -2), c_e, order="C")  # c K^T, C-ordered: G = c Gs below
-    W, last = _powers(K, Kct)
-    # lambda_max(c P) <= ||(c P)^4||_F^(1/4), mostly within a few % (the trace y can be 2x too large).
-    P4 = W[4].reshape(k * k, -1) if last else W[4].reshape(-1, k * k).T
-    tight = float(np.max(np.einsum("ib,ib->b", P4, P4), initial=0.0)) ** 0.125
-    s = squarings(min(tight, y) if tight == tight else y)
-    S = _square(_scaled_step(_batch_coefficients(s), W, last), s, K.shape[:-2], last)
-    return _closed_form_batch(theta, K, Kct, S[0], S[1], law)  # S[1] is G / c (c is in Kct)
-
-
-def _powers(K: np.ndarray, Kct: np.ndarray) -> tuple[np.ndarray, bool]:
-    """``[I, P, P^2, P^3, P^4]`` for ``P = K Kct`` or ``Kct K`` (the smaller), in a per-thread buffer.
-
-    (5, ..., k, k), or element-last (5, k, k, B) for ``k <= 3``: there every later product is an einsum
-    whose inner loops run over the batch (~0.6x the batched matmul, whose per-matrix BLAS call is most of
-    the cost on 3 x 3).
-    """
-    m, n = K.shape[-2], K.shape[-1]
-    k = min(m, n)
-    last = k <= 3
-    W = _batch_powers(K.shape, last)
-    mul = _mul_last if last else np.matmul
-    if last:
-        P = np.matmul(K, Kct) if m <= n else np.matmul(Kct, K)
-        np.copyto(W[1], np.moveaxis(P.reshape(-1, k, k), 0, -1))
+    W = _batch_powers(K.shape, False)
+    np.matmul(K, Kct, out=W[1]) if m <= n else np.matmul(Kct, K, out=W[1])  # c K K^T or c K^T K
+    _fill_powers(W, np.matmul)
+    if s_b is None:
+        s = _tight_squarings(W[4].reshape(-1, k * k).T, y)
+        S = _square(_scaled_step(_batch_coefficients(s), W, np.matmul), s, np.matmul)
     else:
-        np.matmul(K, Kct, out=W[1]) if m <= n else np.matmul(Kct, K, out=W[1])  # c K K^T or c K^T K
+        done = int(s_b.min())
+        S = _square(_scaled_step(_batch_coefficients(0), W, np.matmul), done, np.matmul)
+        _square_stiff(S.reshape(2, -1, k, k), s_b.ravel(), done)
+    return _closed_form_batch(theta, K, Kct, S[0], S[1], law, np.matmul, eye(k), m <= n)  # S[1]: G / c
+
+
+def _exact_last(theta: np.ndarray, K: np.ndarray, c, y: float, law: str, y_each) -> np.ndarray:
+    """:func:`exact_batch` for ``k <= 3`` (the position task), element-last: every stack is (..., B).
+
+    Every product is then an einsum whose inner loop runs over the batch (~0.6x the batched matmul of
+    3 x 3, whose per-matrix BLAS call is the cost), and a K or Theta that is a transposed view of
+    (m, n, B) / (n, m, B) memory (the batch kinematics', and this function's own result) needs no copy:
+    the modified law's einsums that follow then also run over the batch.
+    """
+    (m, n), batch = K.shape[-2:], K.shape[:-2]
+    if theta.shape[:-2] != batch:  # one K for many estimates, or the reverse: the stacks broadcast
+        batch = np.broadcast_shapes(batch, theta.shape[:-2])
+        K, theta = np.broadcast_to(K, batch + (m, n)), np.broadcast_to(theta, batch + (n, m))
+    k = min(m, n)
+    KL = np.ascontiguousarray(K.reshape(-1, m, n).transpose(1, 2, 0))  # (m, n, B)
+    s_b = _spread_squarings(c, y_each)
+    scale = c if s_b is None else np.ldexp(c, -s_b)  # as in exact_batch
+    scale = np.broadcast_to(scale, batch).reshape(-1) if isinstance(scale, np.ndarray) else scale
+    KctL = np.multiply(KL.transpose(1, 0, 2), scale, order="C")  # (n, m, B): c K^T
+    W = _batch_powers(K.shape, True)
+    _mul_last(KL, KctL, out=W[1]) if m <= n else _mul_last(KctL, KL, out=W[1])
+    _fill_powers(W, _mul_last)
+    if s_b is None:
+        s = _tight_squarings(W[4].reshape(k * k, -1), y)
+        S = _square(_scaled_step(_batch_coefficients(s), W, _mul_last), s, _mul_last)
+    else:
+        done = int(s_b.min())
+        S = _square(_scaled_step(_batch_coefficients(0), W, _mul_last), done, _mul_last)
+        s_b = np.broadcast_to(s_b, batch).ravel()
+        _square_stiff(np.moveaxis(S, -1, 1), s_b, done)  # a (2, B, k, k) view: writes land in S
+    thetaL = theta.reshape(-1, n, m).transpose(1, 2, 0)  # (n, m, B): a view
+    new = _closed_form_batch(thetaL, KL, KctL, S[0], S[1], law, _mul_last, eye(k)[..., None], m <= n)
+    return new.transpose(2, 0, 1).reshape(batch + (n, m))
+
+
+def _fill_powers(W: np.ndarray, mul) -> None:
+    # [P^2, P^3, P^4] of W = [I, P, ., ., .] (power-major), by the stack's product ``mul``.
     mul(W[1], W[1], out=W[2])
     mul(W[1:3], W[2], out=W[3:])  # [P^3, P^4] = [P, P^2] P^2
-    return W, last
 
 
-def _scaled_step(coefficients: np.ndarray, W: np.ndarray, last: bool) -> np.ndarray:
+def _scaled_step(coefficients: np.ndarray, W: np.ndarray, mul) -> np.ndarray:
     # [F, Gs] (2, ...) at the scaled step from the powers W (5, ...) and the (2, 5) coefficients.
-    mul = _mul_last if last else np.matmul
     R = coefficients.dot(W.reshape(5, -1)).reshape((2, *W.shape[1:]))  # [Phi_low, Phi_high]
     S = np.empty((2, *W.shape[1:]))
     mul(R[1], W[4], out=S[1])
@@ -295,37 +337,13 @@ def _scaled_step(coefficients: np.ndarray, W: np.ndarray, last: bool) -> np.ndar
     return S
 
 
-def _square(S: np.ndarray, s: int, batch: tuple[int, ...], last: bool) -> np.ndarray:
-    """``s`` squarings of the state ``[F, Gs]`` (2, ...): ``F <- F^2``, ``Gs <- Gs (I + F)``.
-
-    Returns:
-        (2, *batch, k, k) the state, C-ordered per matrix (back from the element-last layout for small k).
-    """
-    mul = _mul_last if last else np.matmul
+def _square(S: np.ndarray, s: int, mul) -> np.ndarray:
+    """``s`` squarings of the state ``[F, Gs]`` (2, ...): ``F <- F^2``, ``Gs <- Gs (I + F)``."""
     for _ in range(s):
         nxt = mul(S, S[0])  # [F^2, Gs F]
         nxt[1] += S[1]  # Gs (I + F)
         S = nxt
-    if last:
-        k = S.shape[1]
-        S = np.ascontiguousarray(np.moveaxis(S, -1, 1)).reshape((2, *batch, k, k))
     return S
-
-
-def _per_element(theta: np.ndarray, K: np.ndarray, c: np.ndarray, s_b: np.ndarray, law: str) -> np.ndarray:
-    """:func:`exact_batch` with ``s_b`` (...) squarings for each element (for ``y_b = c_b ||K_b||_F^2``).
-
-    The scale goes into ``Kh^T = c 2^-s_b K^T`` (exact in floating point): ``X = -K Kh^T`` and the state
-    ``[F, 2^s_b Gs]`` come out as in :func:`exact_batch` at ``s = 0``, and ``K^T G = Kh^T (2^s_b Gs)``
-    needs no rescaling. After the squarings all take, those beyond go to the elements that need them.
-    """
-    k = min(K.shape[-2:])
-    Kht = np.multiply(K.swapaxes(-1, -2), np.ldexp(c, -s_b)[..., None, None], order="C")
-    done = int(s_b.min())
-    W, last = _powers(K, Kht)
-    S = _square(_scaled_step(_batch_coefficients(0), W, last), done, K.shape[:-2], last)
-    _square_stiff(S.reshape(2, -1, k, k), s_b.ravel(), done)
-    return _closed_form_batch(theta, K, Kht, S[0], S[1], law)
 
 
 def _square_stiff(S: np.ndarray, s_b: np.ndarray, done: int) -> None:
@@ -350,26 +368,25 @@ def _square_stiff(S: np.ndarray, s_b: np.ndarray, done: int) -> None:
     S[:, order[:count]] = cur[:, :count]
 
 
-def _closed_form_batch(theta, K, Kct, F, G, law: str) -> np.ndarray:
-    # The closed forms of the filtered_inverse docstring; G here is G / c (c is in Kct).
-    m, n = K.shape[-2], K.shape[-1]
-    I_k = eye(min(m, n))
-    if m <= n:
+def _closed_form_batch(theta, K, Kct, F, G, law: str, mul, I_k, wide: bool) -> np.ndarray:
+    # The closed forms of the filtered_inverse docstring over a stack, with its product ``mul`` and
+    # identity ``I_k``; ``wide``: m <= n (F and G are m x m); G here is G / c (c is in Kct).
+    if wide:
         if law == "right":  # Theta - K^T G (K Theta - I)
-            return theta - Kct @ (G @ (K @ theta - I_k))
+            return theta - mul(Kct, mul(G, mul(K, theta) - I_k))
         if law == "left":  # Theta F + K^T G
-            return theta @ F + Kct @ G
-        theta_F = theta @ F  # Theta F - K^T G (K Theta F - F - I)
-        Z = K @ theta_F
+            return mul(theta, F) + mul(Kct, G)
+        theta_F = mul(theta, F)  # Theta F - K^T G (K Theta F - F - I)
+        Z = mul(K, theta_F)
         Z -= F
         Z -= I_k
-        return theta_F - Kct @ (G @ Z)
+        return theta_F - mul(Kct, mul(G, Z))
     if law == "right":  # F Theta + G K^T
-        return F @ theta + G @ Kct
+        return mul(F, theta) + mul(G, Kct)
     if law == "left":  # Theta - (Theta K - I) G K^T
-        return theta - ((theta @ K - I_k) @ G) @ Kct
-    F_theta = F @ theta  # F Theta - (F Theta K - F - I) G K^T
-    Z = F_theta @ K
+        return theta - mul(mul(mul(theta, K) - I_k, G), Kct)
+    F_theta = mul(F, theta)  # F Theta - (F Theta K - F - I) G K^T
+    Z = mul(F_theta, K)
     Z -= F
     Z -= I_k
-    return F_theta - (Z @ G) @ Kct
+    return F_theta - mul(mul(Z, G), Kct)

@@ -254,6 +254,10 @@ class Simulation:
         lambda_p, lambda_o = per_robot(prm.lambda_p), per_robot(prm.lambda_o)
         self._gains = task_mod.gain_rows(prm.task, prm.position_axes, lambda_p, lambda_o)  # (m,) or (B, m)
         self._pose = prm.task == "pose"
+        if self._gains.ndim == 2 and not self._pose:
+            # Batch-last memory like the position task's e_p and K, so that v is too: the FI step and the
+            # modified law then run element-last (exact_step._exact_last) without a copy.
+            self._gains = np.ascontiguousarray(self._gains.T).T
         self._scalar_single = self._q.ndim == 1 and not isinstance(prm.gamma, np.ndarray)
         # One robot, every joint active, no secondary objective, the point moved by a joint: the lean step.
         self._lean = (

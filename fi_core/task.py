@@ -110,7 +110,10 @@ def compute_task(
         rate = np.concatenate((reference_velocity, reference_omega))
         return J, rate + gains * np.concatenate((e_p, e_o), axis=-1)  # eq. (35)
     if position_axes == (0, 1, 2):
-        K = J[..., :3, :] if J.ndim == 2 else np.ascontiguousarray(J[..., :3, :])  # a batch: contiguous once
+        if J.shape[-2] == 3 or J.ndim == 2:  # a batch's 3 rows come batch-last (see point_kinematics_soa)
+            K = J[..., :3, :]
+        else:
+            K = np.ascontiguousarray(J[..., :3, :])  # a batch: contiguous once
         return K, reference_velocity + gains * e_p  # eq. (11)
     ax = list(position_axes)
     return J[..., ax, :], reference_velocity[ax] + gains * e_p[..., ax]  # eq. (11) on the chosen rows

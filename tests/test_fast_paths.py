@@ -184,6 +184,31 @@ def test_a_huge_estimate_still_takes_the_full_check_and_an_overflow_is_refused()
     assert fi._norm2 == np.vdot(new, new)
 
 
+@pytest.mark.parametrize("law", fc.LAWS)
+@pytest.mark.parametrize("shape", [(3, 6), (7, 3), (2, 5)])
+@pytest.mark.parametrize("per_element", [False, True])
+def test_the_element_last_batch_step_reads_any_layout_and_equals_single_robots(law, shape, per_element):
+    # k <= 3 runs element-last: a C-ordered stack, a transposed view of batch-last memory (what the batch
+    # kinematics give) and its own previous result must all give the single-robot steps.
+    rng = np.random.default_rng(6)
+    B = 7
+    K = rng.standard_normal((B, *shape))
+    theta = rng.standard_normal((B, *shape[::-1]))
+    gamma = np.geomspace(10.0, 1e5, B) if per_element else 1e4  # a spread: each element its own squarings
+    K_last = np.ascontiguousarray(K.transpose(1, 2, 0)).transpose(2, 0, 1)
+    theta_last = np.ascontiguousarray(theta.transpose(1, 2, 0)).transpose(2, 0, 1)
+    got = fc.integrate_theta(theta, K, gamma, DT, law, "exact")
+    np.testing.assert_array_equal(fc.integrate_theta(theta_last, K_last, gamma, DT, law, "exact"), got)
+    gammas = np.broadcast_to(gamma, (B,))
+    for i in range(B):
+        want = integrate_scalar_single(theta[i], K[i], float(gammas[i]), DT, law, "exact")
+        np.testing.assert_allclose(got[i], want, rtol=0, atol=1e-10 * max(1.0, np.abs(want).max()))
+    again = fc.integrate_theta(got, K_last, gamma, DT, law, "exact")  # the result's own layout as input
+    for i in range(B):
+        want = integrate_scalar_single(np.array(got[i]), K[i], float(gammas[i]), DT, law, "exact")
+        np.testing.assert_allclose(again[i], want, rtol=0, atol=1e-10 * max(1.0, np.abs(want).max()))
+
+
 # ------------------------------------------------------------------ per-robot gains
 OBSTACLE = fc.Obstacle(center=[0.65, 0.1, 0.0], radii=[0.1, 0.1, 0.1], alpha=0.7)
 REFERENCE = fc.Circle(center=[0.58, 0.05, 0.0], radius=0.03, period=3.0, normal=[0.3, 0.2, 1.0])

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import csv
 import io
+import threading
+import time
 
 import msgspec
 import numpy as np
@@ -115,6 +117,59 @@ def test_a_value_the_session_refuses_is_shown_as_refused_and_the_box_snaps_back(
     frame = settle(demo)
     assert params(demo).gamma == 1e4 and "gamma" in frame.notice
     assert demo.gui.gui_gamma_box.value == "1e4"
+
+
+def browser_moves(slider, exponent: float) -> None:
+    """What viser's event loop does with a browser's slider message before any callback runs."""
+    slider._impl.value = (exponent,)
+    slider._impl.update_timestamp = time.time()
+
+
+def test_a_fast_drag_whose_callbacks_finish_out_of_order_ends_at_the_last_value(demo):
+    # viser runs browser callbacks concurrently on a thread pool: the callback of a mid-drag move (10^8) may
+    # reach the session after the final one (10^10). The last command must still carry the final value.
+    bindings, slider = demo.gui.bindings, demo.gui.gui_gamma
+    binding = next(b for b in bindings.items if b.handle is slider)
+    real_submit = bindings.submit
+    held, release = threading.Event(), threading.Event()
+
+    def submit(command):
+        if not held.is_set():  # the first callback is held in submit while the drag goes on
+            held.set()
+            assert release.wait(60), "the test never released the first callback"
+        return real_submit(command)
+
+    bindings.submit = submit
+    event = viser.GuiEvent(client=None, client_id=0, target=slider)  # what viser passes (no client needed)
+    browser_moves(slider, 8.0)
+    early = threading.Thread(target=bindings.on_update, args=(binding, event))
+    early.start()
+    assert held.wait(60)
+    browser_moves(slider, 10.0)  # the drag's end arrives while the first callback is still running
+    late = threading.Thread(target=bindings.on_update, args=(binding, event))
+    late.start()
+    late.join(0.5)  # room for a racing callback to finish first (the bug); one that waits its turn is fine
+    release.set()
+    early.join(60)
+    late.join(60)
+    settle(demo)
+    assert params(demo).gamma == pytest.approx(1e10)
+    assert slider.value == (10.0,)
+
+
+def test_a_frame_never_overwrites_a_move_whose_callback_has_not_run_yet(demo):
+    settle(demo)
+    slider = demo.gui.gui_gamma
+    binding = next(b for b in demo.gui.bindings.items if b.handle is slider)
+    browser_moves(slider, 7.0)
+    demo.render_once()  # a frame of Gamma = 1e4 comes before the move's callback has run
+    assert slider.value == (7.0,)
+    demo.gui.bindings.on_update(binding, viser.GuiEvent(client=None, client_id=0, target=slider))  # late
+    settle(demo)
+    assert params(demo).gamma == pytest.approx(1e7) and slider.value == (7.0,)
+    demo.gui.gui_gamma.value = (6.0,)  # a change from Python (its callback runs at once) is not pending
+    settle(demo)
+    assert params(demo).gamma == pytest.approx(1e6)
 
 
 def test_values_the_panel_sets_in_the_boxes_never_become_commands(demo):

@@ -54,6 +54,9 @@ class Binding:
     """Text boxes: seconds after a keystroke during which frames leave the box alone."""
     edited: float = -math.inf
     """Clock reading of the last keystroke."""
+    seen: float = 0.0
+    """The widget's ``update_timestamp`` when its value was last sent or shown: another one is a browser
+    change whose callback has not run yet, which a frame must not overwrite."""
 
 
 def same(a: Any, b: Any) -> bool:
@@ -81,16 +84,17 @@ class Bindings:
         self.clock = clock
         self.items: list[Binding] = []
         self._quiet = threading.local()
+        self._lock = threading.Lock()  # browser callbacks run concurrently (see on_update)
 
     def bind(self, handle: Any, to_command: Callable[..., Any], shown: Callable[[Frame], Any] | None = None) -> Any:
         """Send ``to_command(value)`` when the user changes ``handle``; show ``shown(frame)`` otherwise."""
-        binding = Binding(handle, to_command, shown)
+        binding = Binding(handle, to_command, shown, seen=handle.update_timestamp)
         self.items.append(binding)
         handle.on_update(functools.partial(self.on_update, binding))
         return handle
 
     def bind_button(self, handle: Any, to_command: Callable[[], Any]) -> Any:
-        binding = Binding(handle, to_command, None)
+        binding = Binding(handle, to_command, None, seen=handle.update_timestamp)
         self.items.append(binding)
         handle.on_click(functools.partial(self.on_click, binding))
         return handle
@@ -106,7 +110,9 @@ class Bindings:
     ) -> Any:
         """A text box holding a number: ``to_command(parse(text))`` when it parses, ``format(shown(frame))``
         when a frame says another value is in force (``grace`` s after the last keystroke)."""
-        binding = Binding(handle, to_command, shown, parse=parse, format=format, grace=float(grace))
+        binding = Binding(
+            handle, to_command, shown, parse=parse, format=format, grace=float(grace), seen=handle.update_timestamp
+        )
         self.items.append(binding)
         handle.on_update(functools.partial(self.on_update, binding))
         return handle
@@ -115,16 +121,25 @@ class Bindings:
         self.items = [b for b in self.items if b.handle is not handle]
 
     def on_update(self, binding: Binding, event: Any) -> None:
-        """A widget changed: a command, unless the panel itself is setting it."""
+        """A widget changed: a command, unless the panel itself is setting it.
+
+        viser sets the widget's value on its event loop, then runs the callbacks on a thread pool, so the
+        callbacks of a fast drag run concurrently and may finish out of order. Under one lock each reads the
+        widget's value as it is now (not as it was when its message came), so the last command sent always
+        carries the last value the browser sent: a late callback of an earlier move repeats the newest value.
+        """
         if getattr(self._quiet, "handle", None) is binding.handle:
             return
-        value = event.target.value
-        if binding.parse is not None:
-            binding.edited = self.clock()
-            value = binding.parse(value)
-            if value is None:  # partial input ("1e", "-"): nothing to send yet
-                return
-        binding.ticket = self.submit(binding.to_command(value))
+        with self._lock:
+            handle = binding.handle
+            binding.seen = handle.update_timestamp
+            value = handle.value
+            if binding.parse is not None:
+                binding.edited = self.clock()
+                value = binding.parse(value)
+                if value is None:  # partial input ("1e", "-"): nothing to send yet
+                    return
+            binding.ticket = self.submit(binding.to_command(value))
 
     def on_click(self, binding: Binding, _: Any) -> None:
         binding.ticket = self.submit(binding.to_command())
@@ -142,6 +157,8 @@ class Bindings:
         for binding in self.items:
             if binding.shown is None or frame.applied < binding.ticket:
                 continue
+            if binding.handle.update_timestamp != binding.seen:
+                continue  # the browser sent a value whose callback has not run yet: that command comes first
             wanted = binding.shown(frame)
             if wanted is None:
                 continue
@@ -153,6 +170,10 @@ class Bindings:
                 if self.clock() - binding.edited < grace:
                     continue  # being typed in
                 if typed is None or not same(float(typed), float(wanted)):
-                    self.set_quietly(binding.handle, binding.format(wanted))
+                    self._show(binding, binding.format(wanted))
             elif not same(binding.handle.value, wanted):
-                self.set_quietly(binding.handle, wanted)
+                self._show(binding, wanted)
+
+    def _show(self, binding: Binding, value: Any) -> None:
+        self.set_quietly(binding.handle, value)
+        binding.seen = binding.handle.update_timestamp  # our own change, not one still to be sent

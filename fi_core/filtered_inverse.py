@@ -353,11 +353,12 @@ class FilteredInverse:
             gamma = self.gamma
             c = gamma * dt
             flat = K.ravel("K")
-            y = c * float(flat.dot(flat))  # as in integrate_scalar_single: NaN or inf for a bad K
+            k2 = float(flat.dot(flat))  # ||K||_F^2
+            y = c * k2  # as in integrate_scalar_single: NaN or inf for a bad K
             if y <= EULER_THRESHOLD and self.integrator == "auto":
                 new = _euler_once(self._theta, K, gamma, dt, self.law)
                 norm2 = self._norm2 * _NORM2_GROWTH + _NORM2_FROM_CY * c * y
-                if norm2 <= _NORM2_SAFE and y <= _NORM2_SAFE * c:  # no product could overflow: finite
+                if norm2 <= _NORM2_SAFE and k2 <= _NORM2_SAFE:  # no product could overflow: finite
                     new.setflags(write=False)
                     self._theta, self._norm2 = new, norm2
                     return new

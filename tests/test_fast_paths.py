@@ -177,6 +177,12 @@ def test_a_huge_estimate_still_takes_the_full_check_and_an_overflow_is_refused()
     with np.errstate(over="ignore"), pytest.raises(fc.NumericalError, match="non-finite values; Theta was left"):
         fi.update(K, DT)
     np.testing.assert_array_equal(fi.theta, np.full((6, 6), 1e300))
+    # A gain times dt that underflows to 0 makes y = 0 whatever K: a huge K must still get the full check.
+    fi = fc.FilteredInverse(6, 6, 1e-12, theta0=10.0 * np.eye(6))
+    fi.update(np.eye(6), 1e-320)  # a full check: the bound of Theta is now known (600)
+    assert fi._norm2 == 600.0
+    with np.errstate(over="ignore", invalid="ignore"), pytest.raises(fc.NumericalError, match="non-finite"):
+        fi.update(np.full((6, 6), 2e153), 1e-320)  # K^T K Theta overflows, and 0 * inf is NaN
     # A bound that grew past the safe limit brings the full check back, which resets the bound.
     fi = fc.FilteredInverse(6, 6, 1e-8)
     fi._norm2 = 1e200

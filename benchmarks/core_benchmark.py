@@ -1,6 +1,6 @@
 """Median per-step cost of the FI core against pinv and DLS, measured in one run on this machine.
 
-Run: ``python benchmarks/core_benchmark.py`` (about two minutes; ``--quick`` for a smoke run). Tables:
+Run: ``python benchmarks/core_benchmark.py`` (about 15 s; ``--quick`` for a smoke run). Tables:
 
 1. The FI update + modified control (eqs. 18, 21) for K of 3x3, 6x6 and 6x7, through the raw functions
    (``integrate_theta`` + ``modified_control``) and through the object API (``FilteredInverse.update`` +
@@ -32,9 +32,13 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import argparse  # after the thread settings on purpose (ruff does not flag E402 here)
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # runnable without PYTHONPATH too
 
 import fi_core as fc
 import robots
@@ -42,13 +46,19 @@ import robots
 DT = 1e-3  # s
 
 
-def interleaved_us(candidates: dict, rounds: int, block: int) -> dict[str, float]:
-    """Median per-call CPU time (us) of each callable, measured in interleaved blocks of ``block`` calls."""
+def interleaved_us(candidates: dict, rounds: int, block: int, warm: bool = False) -> dict[str, float]:
+    """Median per-call CPU time (us) of each callable, measured in interleaved blocks of ``block`` calls.
+
+    ``warm``: one untimed call before each block, for candidates whose data outgrow the caches (a batch of
+    1,000): otherwise the first block after a switch pays for reloading them.
+    """
     samples: dict[str, list[float]] = {name: [] for name in candidates}
     for fn in candidates.values():
         fn()  # warm-up
     for _ in range(rounds):
         for name, fn in candidates.items():
+            if warm:
+                fn()
             t0 = time.process_time()
             for _ in range(block):
                 fn()
@@ -183,7 +193,7 @@ def batch_table(rounds: int, block: int, size: int = 1000) -> list[tuple]:
         sims[(task, "per-robot =")] = make_simulation(model, task, "fi", q0, **same)
         sims[(task, "per-robot spread")] = make_simulation(model, task, "fi", q0, **spread)
         sims[(task, "scalar 1e5")] = make_simulation(model, task, "fi", q0, gamma=1e5)
-    t = interleaved_us({key: (lambda s=s: s.step(DT)) for key, s in sims.items()}, rounds, block)
+    t = interleaved_us({key: (lambda s=s: s.step(DT)) for key, s in sims.items()}, rounds, block, warm=True)
     return [(task, gains, us, size * 1e6 / us) for (task, gains), us in t.items()]
 
 
@@ -204,7 +214,7 @@ def construction_table(rounds: int, block: int) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--rounds", type=int, default=15, help="interleaved blocks per candidate (median taken)")
+    parser.add_argument("--rounds", type=int, default=41, help="interleaved blocks per candidate (median taken)")
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
     args = parser.parse_args(argv)
     rounds, block = (3, 50) if args.quick else (args.rounds, 300)

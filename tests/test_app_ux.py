@@ -27,6 +27,7 @@ from app.session import commands as cmd
 from app.session.runner import Runner
 from app.view import log_control, plots
 from app.view.applicability import inapplicable
+from app.view.bindings import PENDING_GRACE
 from app.view.scene import COLORS
 
 
@@ -170,6 +171,19 @@ def test_a_frame_never_overwrites_a_move_whose_callback_has_not_run_yet(demo):
     demo.gui.gui_gamma.value = (6.0,)  # a change from Python (its callback runs at once) is not pending
     settle(demo)
     assert params(demo).gamma == pytest.approx(1e6)
+
+
+def test_a_move_whose_callback_never_comes_is_shown_as_not_applied_after_the_grace(demo):
+    # viser drops a move's callback when its client left in between: the widget must not keep showing a
+    # value nobody applied (the other browsers see it too).
+    settle(demo)
+    slider = demo.gui.gui_gamma
+    browser_moves(slider, 7.0)
+    settle(demo)
+    assert slider.value == (7.0,)  # within the grace: perhaps the callback is only late
+    demo.gui.bindings.clock.now += PENDING_GRACE + 1.0
+    settle(demo)
+    assert params(demo).gamma == pytest.approx(1e4) and slider.value == (4.0,)
 
 
 def test_values_the_panel_sets_in_the_boxes_never_become_commands(demo):

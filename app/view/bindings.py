@@ -32,6 +32,11 @@ PARTIAL_INPUT_GRACE = 8.0
 """Seconds after the last keystroke before a box holding no number yet ("", "1e") shows the value in force
 again (a slow or loaded browser may take seconds between keystrokes)."""
 
+PENDING_GRACE = 10.0
+"""Seconds a frame leaves alone a widget whose browser change has not reached its callback yet. viser drops
+the callback when the client left in between (a tab closed right after a drag): past this, the widget shows
+the value in force again rather than a value nobody applied."""
+
 logger = logging.getLogger(__name__)
 
 
@@ -56,7 +61,9 @@ class Binding:
     """Clock reading of the last keystroke."""
     seen: float = 0.0
     """The widget's ``update_timestamp`` when its value was last sent or shown: another one is a browser
-    change whose callback has not run yet, which a frame must not overwrite."""
+    change whose callback has not run yet, which a frame must not overwrite (for ``PENDING_GRACE`` s)."""
+    pending: tuple[float, float] | None = None
+    """(that other timestamp, clock reading when a frame first saw it), while it waits for its callback."""
 
 
 def same(a: Any, b: Any) -> bool:
@@ -84,7 +91,9 @@ class Bindings:
         self.clock = clock
         self.items: list[Binding] = []
         self._quiet = threading.local()
-        self._lock = threading.Lock()  # browser callbacks run concurrently (see on_update)
+        # Browser callbacks run concurrently (see on_update). Not reentrant: a command or submit must never set
+        # a bound widget non-quietly (viser would run its callback on this thread, inside the lock).
+        self._lock = threading.Lock()
 
     def bind(self, handle: Any, to_command: Callable[..., Any], shown: Callable[[Frame], Any] | None = None) -> Any:
         """Send ``to_command(value)`` when the user changes ``handle``; show ``shown(frame)`` otherwise."""
@@ -157,7 +166,7 @@ class Bindings:
         for binding in self.items:
             if binding.shown is None or frame.applied < binding.ticket:
                 continue
-            if binding.handle.update_timestamp != binding.seen:
+            if self._pending(binding):
                 continue  # the browser sent a value whose callback has not run yet: that command comes first
             wanted = binding.shown(frame)
             if wanted is None:
@@ -173,6 +182,17 @@ class Bindings:
                     self._show(binding, binding.format(wanted))
             elif not same(binding.handle.value, wanted):
                 self._show(binding, wanted)
+
+    def _pending(self, binding: Binding) -> bool:
+        stamp = binding.handle.update_timestamp
+        if stamp == binding.seen:
+            return False
+        if binding.pending is None or binding.pending[0] != stamp:
+            binding.pending = (stamp, self.clock())
+        if self.clock() - binding.pending[1] < PENDING_GRACE:
+            return True
+        binding.seen, binding.pending = stamp, None  # its callback never came: show the value in force
+        return False
 
     def _show(self, binding: Binding, value: Any) -> None:
         self.set_quietly(binding.handle, value)

@@ -241,7 +241,8 @@ def _spread_squarings(c, y_each: np.ndarray | None) -> np.ndarray | None:
 def _tight_squarings(P4: np.ndarray, y: float) -> int:
     # lambda_max(c P) <= ||(c P)^4||_F^(1/4), mostly within a few % (the trace y can be 2x too large);
     # P4 (k k, B) holds each element's (c P)^4.
-    tight = float(np.max(np.einsum("ib,ib->b", P4, P4), initial=0.0)) ** 0.125
+    # fmax: a NaN element (a NaN in its K) stays its own instead of setting everyone's squarings.
+    tight = float(np.fmax.reduce(np.einsum("ib,ib->b", P4, P4), initial=0.0)) ** 0.125
     return squarings(min(tight, y) if tight == tight else y)
 
 

@@ -75,8 +75,8 @@ none: Theta was finite, K is (its ``y = gamma dt ||K||_F^2`` is finite), and wit
 (1.8e308): the check only has to hold within orders of magnitude, which also covers rounding. One Euler
 step of any law gives ``||Theta'|| <= (1 + 2y) ||Theta|| + 2 sqrt(gamma dt y)`` (with ``||K^T K Theta|| <=
 ||K||_F^2 ||Theta||``), so for ``y <= 0.05``: ``||Theta'||^2 <= 1.5 ||Theta||^2 + 50 gamma dt y``. The bound
-is kept from step to step (the next full check resets it to the true value), so the skipped product costs
-one full check every ~900 steps at most."""
+is kept from step to step; once it passes this limit a full check resets it to the true value, after about
+``log_1.5(1e160 / ||Theta||_F^2)`` steps (~900 for ``||Theta|| ~ 1``; never while Theta and K stay 0)."""
 _NORM2_GROWTH, _NORM2_FROM_CY = 1.5, 50.0
 
 _NDARRAY, _FLOAT = np.ndarray, np.dtype(np.float64)  # identity checks: anything else takes the general path
@@ -152,7 +152,9 @@ def integrate_theta(
 
     Raises:
         InvalidParameterError: unknown law or integrator; a stiffness beyond ``MAX_STIFFNESS``, or Euler
-            sub-steps beyond ``MAX_EULER_SUBSTEPS``. ShapeError: per-element gains not matching K's batch.
+            sub-steps beyond ``MAX_EULER_SUBSTEPS``; a dt for which ``gamma dt`` overflows; NaN/inf in the K
+            of one robot (a batch with scalar or per-element gains leaves a NaN element its own, NaN).
+            ShapeError: per-element gains not matching K's batch.
     """
     if law not in LAWS:
         check_choice("law", law, LAWS)
@@ -173,12 +175,16 @@ def integrate_theta(
     if isinstance(gamma, np.ndarray) and gamma.ndim == 1:  # per-element gains over the batch
         gamma = _gain_array(gamma, K.shape[:-2])
         c = gamma * dt
+        if not np.all(np.isfinite(c)):
+            _refuse_step(dt)
         y_each = c * bound
-        y = float(np.max(y_each, initial=0.0))
+        y = float(np.fmax.reduce(y_each, axis=None, initial=0.0))  # fmax: a NaN element stays its own
         gamma_e = gamma[..., None, None]
     else:
         c = float(gamma) * dt
-        y = c * float(np.max(bound, initial=0.0))
+        if not math.isfinite(c):
+            _refuse_step(dt)
+        y = c * float(np.fmax.reduce(bound, axis=None, initial=0.0))
         y_each = None
         gamma_e = float(gamma)
     _check_stiffness(gamma, y)
@@ -227,10 +233,16 @@ def _stiff_single(theta, K, gamma: float, dt: float, y: float, law: str, integra
     if not y <= MAX_STIFFNESS:  # too stiff, or NaN / inf somewhere in K (y is then NaN or inf)
         if not np.all(np.isfinite(K)):
             raise InvalidParameterError("K", K, "finite values (no NaN or inf)")
+        if not math.isfinite(gamma * dt):
+            _refuse_step(dt)
         _check_stiffness(gamma, y)
     if integrator == "euler":
         return _euler(theta, K, gamma, dt, law, _euler_substeps(integrator, y))
     return exact_single(theta, K, gamma * dt, y, law)
+
+
+def _refuse_step(dt) -> None:
+    raise InvalidParameterError("dt", dt, "a step for which gamma dt is finite (gamma dt overflows)")
 
 
 def _check_stiffness(gamma, y: float) -> None:
@@ -244,18 +256,20 @@ def _check_stiffness(gamma, y: float) -> None:
 
 
 def _euler_substeps(integrator: str, y: float) -> int:
-    n_sub = math.ceil(y / EULER_THRESHOLD)
-    if n_sub > MAX_EULER_SUBSTEPS:
+    need = y / EULER_THRESHOLD  # y is finite here (NaN elements of a batch are left out of it)
+    if not need <= MAX_EULER_SUBSTEPS:
         raise InvalidParameterError(
             "integrator", integrator, f"'exact' or 'auto' at this stiffness (gamma dt ||K||_F^2 = {y:.3g})"
         )
-    return n_sub
+    return math.ceil(need)
 
 
 def _matrix_gain(theta, K, gamma, dt, law, bound):
     gnorm = float(np.max(np.sum(np.abs(gamma), axis=-1)))  # ||Gamma||_2 <= ||Gamma||_inf
-    n_sub = math.ceil(2.0 * gnorm * dt * bound)
-    if n_sub > MAX_EULER_SUBSTEPS:
+    need = 2.0 * gnorm * dt * bound
+    if need != need:  # NaN: a NaN in K (inf dt is refused below)
+        raise InvalidParameterError("K", K, "finite values (no NaN or inf)")
+    if not need <= MAX_EULER_SUBSTEPS:
         raise InvalidParameterError(
             "gamma",
             gamma,
@@ -263,7 +277,7 @@ def _matrix_gain(theta, K, gamma, dt, law, bound):
             f"{gnorm * dt * bound:.3g}; matrix gains use Euler sub-steps), "
             "or a scalar gain (exact at any stiffness)",
         )
-    return _euler(theta, K, gamma, dt, law, n_sub)
+    return _euler(theta, K, gamma, dt, law, math.ceil(need))
 
 
 def _euler(theta, K, gamma, dt, law, n_sub):
@@ -376,6 +390,8 @@ class FilteredInverse:
             raise NumericalError("the FI update produced non-finite values; Theta was left unchanged")
         new.setflags(write=False)  # returned without a copy: nobody can change the stored estimate
         self._theta, self._norm2 = new, norm2
+        if new.ndim != 2:  # a batch of K made one estimate many: the single-robot path no longer applies
+            self._single = False
         return new
 
     def _update_general(self, K, dt: float) -> np.ndarray:

@@ -215,6 +215,47 @@ def test_the_element_last_batch_step_reads_any_layout_and_equals_single_robots(l
         np.testing.assert_allclose(again[i], want, rtol=0, atol=1e-10 * max(1.0, np.abs(want).max()))
 
 
+def test_a_batch_of_K_makes_the_estimate_a_batch_and_later_single_K_broadcast_over_it():
+    # After a (B, m, n) K the estimate is (B, n, m); a later (m, n) K must take the batched path (it
+    # broadcasts), not the single-robot one (which gave a wrong step or a raw ValueError).
+    rng = np.random.default_rng(8)
+    for m, n in ((2, 2), (3, 2)):
+        fi = fc.FilteredInverse(n, m, 1.0)
+        fi.update(rng.normal(size=(4, m, n)), 0.01)
+        theta = fi.theta
+        K = 0.5 * np.eye(m, n)
+        np.testing.assert_array_equal(fi.update(K, 0.01), fc.integrate_theta(theta, K, 1.0, 0.01))
+
+
+@pytest.mark.parametrize("shape", [(6, 6), (3, 6)])
+@pytest.mark.parametrize("integrator", fc.INTEGRATORS)
+def test_a_nan_robot_of_a_scalar_gain_batch_leaves_the_stiff_ones_exact(shape, integrator):
+    # The batch's squarings come from its stiffest robot: a NaN robot must not make them NaN (it was: the
+    # other robots then got the minimum of squarings, and NaN or 1e303 for a result).
+    rng = np.random.default_rng(9)
+    K = rng.standard_normal((3, *shape)) * (3.0 if integrator != "euler" else 0.3)
+    theta = rng.standard_normal((3, *shape[::-1])) * 0.1
+    K[0, 0, 0] = np.nan
+    with np.errstate(invalid="ignore"):
+        got = fc.integrate_theta(theta, K, 1e4, DT, "composite", integrator)
+    assert np.isnan(got[0]).all()
+    # The other robots get exactly what they get without it (Euler sub-steps are shared by a batch)...
+    np.testing.assert_array_equal(got[1:], fc.integrate_theta(theta[1:], K[1:], 1e4, DT, "composite", integrator))
+    if integrator != "euler":  # ... and, exact, what each gets alone
+        for i in (1, 2):
+            want = integrate_scalar_single(theta[i], K[i], 1e4, DT, "composite", integrator)
+            np.testing.assert_allclose(got[i], want, rtol=0, atol=1e-10 * np.abs(want).max())
+
+
+@pytest.mark.parametrize("integrator", fc.INTEGRATORS)
+def test_a_step_whose_gamma_dt_overflows_is_refused_naming_dt(integrator):
+    for K in (np.zeros((6, 6)), np.eye(6), np.zeros((2, 6, 6))):
+        with pytest.raises(fc.InvalidParameterError, match=r"invalid dt=1e\+300: .*gamma dt is finite"):
+            fc.integrate_theta(np.zeros(K.shape[:-2] + (6, 6)), K, 1e12, 1e300, "composite", integrator)
+    with pytest.raises(fc.InvalidParameterError, match=r"invalid dt=1e\+300"):
+        fc.FilteredInverse(6, 6, 1e12).update(np.zeros((6, 6)), 1e300)
+
+
 # ------------------------------------------------------------------ per-robot gains
 OBSTACLE = fc.Obstacle(center=[0.65, 0.1, 0.0], radii=[0.1, 0.1, 0.1], alpha=0.7)
 REFERENCE = fc.Circle(center=[0.58, 0.05, 0.0], radius=0.03, period=3.0, normal=[0.3, 0.2, 1.0])

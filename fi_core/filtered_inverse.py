@@ -400,6 +400,16 @@ class FilteredInverse:
             K = np.asarray(K, dtype=float)
         if K.shape != self._shape_K and K.shape[-2:] != self._shape_K:  # the first test: no slice
             raise ShapeError("K", K.shape, f"(..., {self.m}, {self.n})")
+        lead = self._theta.shape[:-2]
+        if K.ndim > 2 and K.shape[:-2] != lead:
+            try:
+                np.broadcast_shapes(K.shape[:-2], lead)
+            except ValueError:
+                raise ShapeError(
+                    "K",
+                    K.shape,
+                    f"(..., {self.m}, {self.n}) with leading axes that broadcast with the estimate's {lead}",
+                ) from None
         if type(dt) is not float or not 0.0 < dt < math.inf:
             dt = check_scalar("dt", dt, low=0.0, low_inclusive=False)
         if self._single and K.ndim == 2:

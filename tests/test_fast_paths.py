@@ -227,6 +227,13 @@ def test_a_batch_of_K_makes_the_estimate_a_batch_and_later_single_K_broadcast_ov
         np.testing.assert_array_equal(fi.update(K, 0.01), fc.integrate_theta(theta, K, 1.0, 0.01))
 
 
+def test_a_batch_of_K_that_does_not_broadcast_with_the_estimate_is_refused_as_a_shape_error():
+    fi = fc.FilteredInverse(4, 3, 1e4, theta0=np.zeros((3, 4, 3)))
+    with pytest.raises(fc.ShapeError, match=r"invalid shape of K: got \(4, 3, 4\).*broadcast.*\(3,\)"):
+        fi.update(np.zeros((4, 3, 4)), DT)
+    assert fi.update(np.zeros((1, 3, 4)), DT).shape == (3, 4, 3)  # (1,) broadcasts
+
+
 @pytest.mark.parametrize("shape", [(6, 6), (3, 6)])
 @pytest.mark.parametrize("integrator", fc.INTEGRATORS)
 def test_a_nan_robot_of_a_scalar_gain_batch_leaves_the_stiff_ones_exact(shape, integrator):

@@ -113,8 +113,11 @@ class Demo:
     @property
     def watched(self) -> bool:
         """True while at least one browser is connected (or the demo never idles)."""
+        return self._watchers() > 0 or not self.pause_unwatched
+
+    def _watchers(self) -> int:
         with self._clients_lock:
-            return bool(self._clients) or not self.pause_unwatched
+            return len(self._clients)
 
     def on_client_connect(self, client: viser.ClientHandle) -> None:
         with self._clients_lock:
@@ -155,7 +158,8 @@ class Demo:
 
     def _render_loop(self) -> None:
         while not self._stop.is_set():
-            if not self.watched:  # nobody to draw for: look again later (a connection resumes drawing)
+            clients = self._watchers()
+            if not clients and self.pause_unwatched:  # nobody to draw for: a connection resumes drawing
                 self._stop.wait(IDLE_PERIOD)
                 continue
             start = time.perf_counter()
@@ -163,8 +167,6 @@ class Demo:
             # Both threads share one interpreter (and its lock): when the machine cannot keep up, drawing less
             # often leaves the CPU to the 1 kHz simulation, so the arm moves in real time, only less smoothly.
             behind = frame.playing and 0.0 < frame.rtf < 0.95 * frame.time_scale
-            with self._clients_lock:
-                clients = len(self._clients)
             period = 1.0 / render_hz(clients, behind)
             panel = start - self._last_panel >= 1.0 / PANEL_HZ
             if panel:

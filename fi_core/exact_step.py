@@ -262,9 +262,7 @@ def exact_batch(
     Returns:
         (..., n, m) Theta after the step (a new array; for k <= 3 a transposed view of (n, m, B) memory).
     """
-    m, n = K.shape[-2], K.shape[-1]
-    k = min(m, n)
-    if k <= 3:
+    if min(K.shape[-2:]) <= 3:
         return _exact_last(theta, K, c, y, law, y_each)
     K = np.ascontiguousarray(K)  # a no-op for the usual C-ordered stack (see the docstring)
     s_b = _spread_squarings(c, y_each)
@@ -274,17 +272,7 @@ def exact_batch(
         c = np.ldexp(c, -s_b)
     c_e = c[..., None, None] if isinstance(c, np.ndarray) else c
     Kct = np.multiply(K.swapaxes(-1, -2), c_e, order="C")  # c K^T, C-ordered: G = c Gs below
-    W = _batch_powers(K.shape, False)
-    np.matmul(K, Kct, out=W[1]) if m <= n else np.matmul(Kct, K, out=W[1])  # c K K^T or c K^T K
-    _fill_powers(W, np.matmul)
-    if s_b is None:
-        s = _tight_squarings(W[4].reshape(-1, k * k).T, y)
-        S = _square(_scaled_step(_batch_coefficients(s), W, np.matmul), s, np.matmul)
-    else:
-        done = int(s_b.min())
-        S = _square(_scaled_step(_batch_coefficients(0), W, np.matmul), done, np.matmul)
-        _square_stiff(S.reshape(2, -1, k, k), s_b.ravel(), done)
-    return _closed_form_batch(theta, K, Kct, S[0], S[1], law, np.matmul, eye(k), m <= n)  # S[1]: G / c
+    return _step_stacks(theta, K, Kct, K.shape, y, s_b, law, last=False)
 
 
 def _exact_last(theta: np.ndarray, K: np.ndarray, c, y: float, law: str, y_each) -> np.ndarray:
@@ -299,32 +287,40 @@ def _exact_last(theta: np.ndarray, K: np.ndarray, c, y: float, law: str, y_each)
     if theta.shape[:-2] != batch:  # one K for many estimates, or the reverse: the stacks broadcast
         batch = np.broadcast_shapes(batch, theta.shape[:-2])
         K, theta = np.broadcast_to(K, batch + (m, n)), np.broadcast_to(theta, batch + (n, m))
-    k = min(m, n)
     KL = np.ascontiguousarray(K.reshape(-1, m, n).transpose(1, 2, 0))  # (m, n, B)
     s_b = _spread_squarings(c, y_each)
     scale = c if s_b is None else np.ldexp(c, -s_b)  # as in exact_batch
     scale = np.broadcast_to(scale, batch).reshape(-1) if isinstance(scale, np.ndarray) else scale
     KctL = np.multiply(KL.transpose(1, 0, 2), scale, order="C")  # (n, m, B): c K^T
-    W = _batch_powers(K.shape, True)
-    _mul_last(KL, KctL, out=W[1]) if m <= n else _mul_last(KctL, KL, out=W[1])
-    _fill_powers(W, _mul_last)
-    if s_b is None:
-        s = _tight_squarings(W[4].reshape(k * k, -1), y)
-        S = _square(_scaled_step(_batch_coefficients(s), W, _mul_last), s, _mul_last)
-    else:
-        done = int(s_b.min())
-        S = _square(_scaled_step(_batch_coefficients(0), W, _mul_last), done, _mul_last)
-        s_b = np.broadcast_to(s_b, batch).ravel()
-        _square_stiff(np.moveaxis(S, -1, 1), s_b, done)  # a (2, B, k, k) view: writes land in S
+    s_b = None if s_b is None else np.broadcast_to(s_b, batch)
     thetaL = theta.reshape(-1, n, m).transpose(1, 2, 0)  # (n, m, B): a view
-    new = _closed_form_batch(thetaL, KL, KctL, S[0], S[1], law, _mul_last, eye(k)[..., None], m <= n)
+    new = _step_stacks(thetaL, KL, KctL, K.shape, y, s_b, law, last=True)
     return new.transpose(2, 0, 1).reshape(batch + (n, m))
 
 
-def _fill_powers(W: np.ndarray, mul) -> None:
-    # [P^2, P^3, P^4] of W = [I, P, ., ., .] (power-major), by the stack's product ``mul``.
+def _step_stacks(theta, K, Kct, shape: tuple[int, ...], y: float, s_b, law: str, last: bool) -> np.ndarray:
+    """Powers, squarings and closed form over stacks of either layout, for K of logical ``shape``.
+
+    Batch-first (``last`` False: K (..., m, n), np.matmul) or element-last (K (m, n, B), einsums). ``Kct`` is
+    ``c K^T`` (scaled by ``2^-s_b`` per element when ``s_b``, the per-element squarings, is given).
+    """
+    m, n = shape[-2:]
+    k = min(m, n)
+    mul = _mul_last if last else np.matmul
+    W = _batch_powers(shape, last)
+    mul(K, Kct, out=W[1]) if m <= n else mul(Kct, K, out=W[1])  # c K K^T or c K^T K
     mul(W[1], W[1], out=W[2])
     mul(W[1:3], W[2], out=W[3:])  # [P^3, P^4] = [P, P^2] P^2
+    if s_b is None:
+        s = _tight_squarings(W[4].reshape(k * k, -1) if last else W[4].reshape(-1, k * k).T, y)
+        S = _square(_scaled_step(_batch_coefficients(s), W, mul), s, mul)
+    else:
+        done = int(s_b.min())
+        S = _square(_scaled_step(_batch_coefficients(0), W, mul), done, mul)
+        # (2, B, k, k): for the element-last layout a view, so that the writes land in S.
+        _square_stiff(np.moveaxis(S, -1, 1) if last else S.reshape(2, -1, k, k), s_b.ravel(), done)
+    I_k = eye(k)[..., None] if last else eye(k)
+    return _closed_form_batch(theta, K, Kct, S[0], S[1], law, mul, I_k, m <= n)  # S[1] is G / c
 
 
 def _scaled_step(coefficients: np.ndarray, W: np.ndarray, mul) -> np.ndarray:

@@ -175,18 +175,16 @@ def integrate_theta(
     if isinstance(gamma, np.ndarray) and gamma.ndim == 1:  # per-element gains over the batch
         gamma = _gain_array(gamma, K.shape[:-2])
         c = gamma * dt
-        if not np.all(np.isfinite(c)):
-            _refuse_step(dt)
         y_each = c * bound
         y = float(np.fmax.reduce(y_each, axis=None, initial=0.0))  # fmax: a NaN element stays its own
         gamma_e = gamma[..., None, None]
     else:
         c = float(gamma) * dt
-        if not math.isfinite(c):
-            _refuse_step(dt)
         y = c * float(np.fmax.reduce(bound, axis=None, initial=0.0))
         y_each = None
         gamma_e = float(gamma)
+    if not np.all(np.isfinite(c)):
+        _refuse_step(dt)
     _check_stiffness(gamma, y)
     if integrator == "auto" and y <= EULER_THRESHOLD:
         return _euler(theta, K, gamma_e, dt, law, 1)
@@ -274,7 +272,7 @@ def _matrix_gain(theta, K, gamma, dt, law, bound):
             "gamma",
             gamma,
             f"a matrix gain with ||Gamma|| dt ||K||_F^2 <= {MAX_EULER_SUBSTEPS // 2} (here "
-            f"{gnorm * dt * bound:.3g}; matrix gains use Euler sub-steps), "
+            f"{need / 2.0:.3g}; matrix gains use Euler sub-steps), "
             "or a scalar gain (exact at any stiffness)",
         )
     return _euler(theta, K, gamma, dt, law, math.ceil(need))
@@ -412,8 +410,6 @@ class FilteredInverse:
                 ) from None
         if type(dt) is not float or not 0.0 < dt < math.inf:
             dt = check_scalar("dt", dt, low=0.0, low_inclusive=False)
-        if self._single and K.ndim == 2:
-            return integrate_scalar_single(self._theta, K, self.gamma, dt, self.law, self.integrator)
         return integrate_theta(self._theta, K, self.gamma, dt, self.law, self.integrator)
 
     def right_residual(self, K: np.ndarray) -> np.ndarray:

@@ -385,8 +385,14 @@ class Simulation:
 
     def _commit(self, fields: dict, ref, q_new: np.ndarray, theta_new: np.ndarray | None, dt: float) -> Snapshot:
         """The snapshot of the step just computed (``fields`` plus what every step shares), then the new state."""
-        fields.update(t=self._t, q=self._q, position_ref=ref.position, quat_ref=ref.quat, theta=theta_new)
-        fields["method"] = self._params.method
+        fields.update(
+            t=self._t,
+            q=self._q,
+            position_ref=ref.position,
+            quat_ref=ref.quat,
+            theta=theta_new,
+            method=self._params.method,
+        )
         snap = Snapshot._make(fields)
         self._q = q_new
         if theta_new is not None:

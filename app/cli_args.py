@@ -8,22 +8,14 @@ from __future__ import annotations
 
 import argparse
 import ipaddress
-import sys
-from typing import NoReturn
 from urllib.parse import urlsplit
 
-EXIT_USAGE = 2
+from app.arg_parser import EXIT_USAGE, OneLineArgumentParser
+
+__all__ = ["EXIT_USAGE", "MAX_HOST_LENGTH", "OneLineArgumentParser", "host", "origin", "port"]
 
 MAX_HOST_LENGTH = 253
 """Longest DNS name (RFC 1035); longer ones make the resolver raise instead of answering."""
-
-
-class OneLineArgumentParser(argparse.ArgumentParser):
-    """An ``ArgumentParser`` whose errors are one line (no usage dump), exit status 2."""
-
-    def error(self, message: str) -> NoReturn:
-        print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
-        raise SystemExit(EXIT_USAGE)
 
 
 def port(text: str) -> int:

@@ -33,7 +33,7 @@ class DemoError(FiError, RuntimeError):
 
 def build_parser() -> argparse.ArgumentParser:
     import robots
-    from app.session import targets
+    from app import trajectories
 
     parser = cli_args.OneLineArgumentParser(
         prog="fi-demo",
@@ -90,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="NAME",
         help="start with this target instead of dragging: "
-        + ", ".join(repr(t) for t in targets.TRAJECTORIES)
+        + ", ".join(repr(t) for t in trajectories.TRAJECTORIES)
         + " or one of the paper's cases (case1 .. case4)",
     )
     parser.add_argument(

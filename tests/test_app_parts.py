@@ -11,8 +11,9 @@ import pytest
 
 import fi_core as fc
 import robots
+from app import trajectories
 from app.session import commands as cmd
-from app.session import diagnostics, targets
+from app.session import diagnostics
 from app.session.export import run_csv
 from app.session.history import History, RingBuffer
 from app.session.units import Units
@@ -105,7 +106,7 @@ def test_history_columns_and_clear():
 @pytest.fixture(scope="module", params=["ur5", "zebra_zero", "planar_3r", "panda", "puma560"])
 def arm(request):
     model = robots.load(request.param)
-    geometry = targets.ArmGeometry.from_chain(model.chain, model.q_default, model.ee_link, None, model.planar_axes)
+    geometry = trajectories.ArmGeometry.from_chain(model.chain, model.q_default, model.ee_link, None, model.planar_axes)
     T = model.fk(model.q_default)
     start = fc.StaticPose(T[:3, 3], fc.quaternion.from_matrix(T[:3, :3]))
     return model, geometry, start
@@ -113,27 +114,27 @@ def arm(request):
 
 def test_every_trajectory_starts_at_the_target_and_is_periodic(arm):
     model, geometry, start = arm
-    for name in targets.TRAJECTORIES:
-        ref = targets.build_trajectory(name, geometry, start)
+    for name in trajectories.TRAJECTORIES:
+        ref = trajectories.build_trajectory(name, geometry, start)
         np.testing.assert_allclose(ref.sample(0.0).position, start.position, atol=1e-12)
-        np.testing.assert_allclose(ref.sample(targets.PERIOD).position, start.position, atol=1e-9)
+        np.testing.assert_allclose(ref.sample(trajectories.PERIOD).position, start.position, atol=1e-9)
         np.testing.assert_allclose(ref.sample(1.3).quat, start.quat)
         if model.planar_axes is not None:  # stays in the arm's plane
-            z = [ref.sample(t).position[2] for t in np.linspace(0, targets.PERIOD, 9)]
+            z = [ref.sample(t).position[2] for t in np.linspace(0, trajectories.PERIOD, 9)]
             np.testing.assert_allclose(z, start.position[2], atol=1e-12)
 
 
 def test_the_singular_line_crosses_the_base_axis_halfway(arm):
     _, geometry, start = arm
-    ref = targets.build_trajectory("line through singularity", geometry, start)
-    mid = ref.sample(targets.PERIOD / 4).position  # cosine profile: half way at a quarter period
+    ref = trajectories.build_trajectory("line through singularity", geometry, start)
+    mid = ref.sample(trajectories.PERIOD / 4).position  # cosine profile: half way at a quarter period
     np.testing.assert_allclose(mid, geometry.project_on_base_axis(mid), atol=1e-9)
 
 
 def test_the_out_of_reach_path_leaves_the_workspace(arm):
     _, geometry, start = arm
-    ref = targets.build_trajectory("out of reach and back", geometry, start)
-    far = ref.sample(targets.PERIOD / 2).position
+    ref = trajectories.build_trajectory("out of reach and back", geometry, start)
+    far = ref.sample(trajectories.PERIOD / 2).position
     assert np.linalg.norm(far - geometry.shoulder) == pytest.approx(1.3 * geometry.reach)
 
 
@@ -152,12 +153,12 @@ def test_reach_bounds_the_end_effector_distance(arm):
 def test_unknown_trajectory_lists_the_valid_ones(arm):
     _, geometry, start = arm
     with pytest.raises(fc.InvalidParameterError, match=r"trajectory.*'circle'"):
-        targets.build_trajectory("figure eight", geometry, start)
+        trajectories.build_trajectory("figure eight", geometry, start)
 
 
 def test_retimed_scales_velocity_and_keeps_phase():
     line = fc.Line(np.zeros(3), np.array([1.0, 0.0, 0.0]), period=4.0)
-    r = targets.Retimed(line, t0=2.0, speed=2.0)
+    r = trajectories.Retimed(line, t0=2.0, speed=2.0)
     np.testing.assert_allclose(r.sample(1.0).position, line.sample(0.0).position)  # holds before t0
     np.testing.assert_allclose(r.sample(1.0).velocity, 0.0)
     np.testing.assert_allclose(r.sample(2.5).position, line.sample(1.0).position)
@@ -167,7 +168,7 @@ def test_retimed_scales_velocity_and_keeps_phase():
     np.testing.assert_allclose(slower.sample(3.5).position, line.sample(1.5).position)
     for bad in (0.0, -1.0, float("nan"), 1e3):
         with pytest.raises(fc.InvalidParameterError, match="trajectory speed"):
-            targets.Retimed(line, speed=bad)
+            trajectories.Retimed(line, speed=bad)
 
 
 # ------------------------------------------------------------------ diagnostics

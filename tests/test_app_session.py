@@ -12,12 +12,12 @@ import pytest
 from conftest import wait_for
 
 import fi_core as fc
+from app import trajectories
 from app.paper import cases
 from app.session import commands as cmd
-from app.session import targets
 from app.session.arms import method_label
 from app.session.runner import Runner
-from app.session.session import DEFAULT_SPEED_LIMIT
+from app.defaults import DEFAULT_SPEED_LIMIT
 
 ARMS = ("main", "dls", "pinv")
 """The arms running by default: the FI main arm and the DLS and pinv ghosts (no FI ghost of an FI arm)."""
@@ -105,7 +105,7 @@ def test_reset_target_puts_it_on_the_end_effector(runner):
     assert frame.target_version == version + 1
 
 
-@pytest.mark.parametrize("name", targets.TRAJECTORIES)
+@pytest.mark.parametrize("name", trajectories.TRAJECTORIES)
 def test_trajectories_start_at_the_current_target_and_move(runner, name):
     before = runner.frame.target_position.copy()
     runner.submit(cmd.SetTargetSource(name))

@@ -11,9 +11,9 @@ import pytest
 
 import fi_core as fc
 import robots
+from app import trajectories
 from app.lessons import LESSONS_FILE, LessonError, check_choices, load_lessons
 from app.paper import cases
-from app.session import targets
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +39,7 @@ def test_every_name_in_the_lessons_exists(lessons):
     check_choices(
         lessons,
         robots={name: tuple(robots.load(name).presets) for name in robots.available()},
-        targets=("drag", *targets.TRAJECTORIES),
+        targets=("drag", *trajectories.TRAJECTORIES),
         cases=tuple(cases.CASES),
     )
 

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 import fi_core as fc
-from app.cli_args import EXIT_USAGE, OneLineArgumentParser
+from app.arg_parser import EXIT_USAGE, OneLineArgumentParser
 from app.paper import cases as cases_mod
 from app.paper.cases import TRANSIENT, CaseSetup, RunSpec
 

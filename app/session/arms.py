@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 import fi_core as fc
-from app.session.targets import TimeShifted
+from app.trajectories import TimeShifted
 
 GHOST_METHODS = ("fi", "dls", "pinv")
 """Methods that can drive a ghost arm (``SimulationParams.method``)."""

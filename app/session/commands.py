@@ -36,7 +36,7 @@ class ResetTargetToEndEffector:
 
 @dataclass(frozen=True)
 class SetTargetSource:
-    """Choose where the reference comes from: "drag" or a trajectory name (see ``app.targets``)."""
+    """Choose where the reference comes from: "drag" or a trajectory name (see ``app.trajectories``)."""
 
     name: str
 

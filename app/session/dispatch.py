@@ -1,13 +1,12 @@
 """What each command does to the session: one named function per command type, looked up in ``HANDLERS``.
 
 Commands carry SI values (metres, 1/(s m^2), ...); the functions convert them to the session's unit. A
-value out of range raises ``fi_core.InvalidParameterError`` before anything changes; :func:`apply` turns
-that into the notice on the status line and the run goes on.
+value out of range raises ``fi_core.InvalidParameterError`` before anything changes;
+:func:`app.session.command_table.apply` turns that into the notice on the status line and the run goes on.
 """
 
 from __future__ import annotations
 
-import logging
 import math
 from collections.abc import Callable
 from typing import Any
@@ -15,13 +14,12 @@ from typing import Any
 import numpy as np
 
 import fi_core as fc
-from app.session import case_player, targets
+from app import trajectories
+from app.session import case_player
 from app.session import commands as cmd
 from app.session.loader import Loaded
 from app.session.session import Session
 from app.session.target_source import DRAG
-
-logger = logging.getLogger(__name__)
 
 TIME_SCALE_RANGE = (0.05, 2.0)
 SPEED_LIMIT_RANGE = (0.1, 100.0)
@@ -60,24 +58,6 @@ def _pose(position: Any, wxyz: Any, what: str) -> tuple[np.ndarray, np.ndarray]:
     return p, fc.quaternion.normalize(quat, f"{what} orientation")
 
 
-def apply(session: Session, command: Any) -> None:
-    """Apply one command; a rejected one only sets the notice (nothing else changes)."""
-    session.recorder.force()  # the next step shows the effect at once (status line, plots)
-    handler = HANDLERS.get(type(command))
-    if handler is None:
-        session.notice = f"unknown command {command!r}"
-        logger.warning(session.notice)
-        return
-    try:
-        handler(session, command)
-    except fc.FiError as exc:  # a bad value from a browser: say why, keep running
-        session.notice = f"rejected: {exc}"
-        logger.info("command %r rejected: %s", command, exc)
-    except Exception as exc:
-        session.notice = f"command failed: {type(exc).__name__}: {exc}"
-        logger.exception("command %r failed", command)
-
-
 # ---------------------------------------------------------------------------------------------- target
 def set_target(s: Session, c: cmd.SetTarget) -> None:
     p, quat = _pose(c.position, c.wxyz, "target")
@@ -99,8 +79,8 @@ def set_target_source(s: Session, c: cmd.SetTargetSource) -> None:
     if c.name in s.case_titles():
         load_case(s, cmd.LoadCase(c.name))
         return
-    if c.name != DRAG and c.name not in targets.TRAJECTORIES:
-        valid = (DRAG, *targets.TRAJECTORIES, *s.case_titles())
+    if c.name != DRAG and c.name not in trajectories.TRAJECTORIES:
+        valid = (DRAG, *trajectories.TRAJECTORIES, *s.case_titles())
         raise fc.InvalidParameterError("target source", c.name, "one of " + ", ".join(valid))
     s.notice = s.leave_case() or s.notice
     t = s.arms.main.t
@@ -316,15 +296,5 @@ HANDLERS: dict[type, Callable[[Session, Any], None]] = {
     cmd.SetTimeScale: set_time_scale,
     Loaded: loaded,
 }
-"""Command type -> what it does."""
-
-
-def _register_teaching() -> None:
-    # The teaching commands (issue 10) live in their own module, which calls the functions above: it is
-    # imported once this module is complete.
-    from app.session import teach_dispatch
-
-    HANDLERS.update(teach_dispatch.HANDLERS)
-
-
-_register_teaching()
+"""Command type -> what it does (the teaching commands are in :mod:`app.session.teach_dispatch`; both
+tables together are :data:`app.session.command_table.HANDLERS`)."""

@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 import fi_core as fc
-from app.session import diagnostics, targets
+from app import trajectories
+from app.session import diagnostics
 from app.session.arms import method_label
 from app.session.diagnostics import Diagnostics
 from app.session.filter_watch import FilterFrame
@@ -47,7 +48,7 @@ class RobotFrame:
     presets: tuple[str, ...]
     choices: tuple[str, ...]
     """Labels of the Robot dropdown (the robots known at start-up)."""
-    geometry: targets.ArmGeometry
+    geometry: trajectories.ArmGeometry
     """Base axis, shoulder and reach, m (scene sizes)."""
 
 
@@ -187,7 +188,7 @@ class FrameBuilder:
             model = s.model
             chain = model.chain
             q0 = np.asarray(model.q_default, dtype=float)
-            geometry = targets.ArmGeometry.from_chain(chain, q0, model.ee_link, None, model.planar_axes)
+            geometry = trajectories.ArmGeometry.from_chain(chain, q0, model.ee_link, None, model.planar_axes)
             self._robot = RobotFrame(
                 s.model_version,
                 model.name,
@@ -204,7 +205,7 @@ class FrameBuilder:
     def _target_sources(self, s: Session) -> tuple[tuple[str, str], ...]:
         if self._sources is None:
             cases = tuple((f"paper {name}: {title}", name) for name, title in s.case_titles().items())
-            self._sources = (("drag", "drag"), *((t, t) for t in targets.TRAJECTORIES), *cases)
+            self._sources = (("drag", "drag"), *((t, t) for t in trajectories.TRAJECTORIES), *cases)
         return self._sources
 
     def build(self, s: Session, seq: int, applied: int, rate: tuple[float, float]) -> Frame:

@@ -93,7 +93,7 @@ class LessonCursor:
 
 
 Apply = Callable[[Any, Any], None]
-"""``apply(session, command)``: :func:`app.session.dispatch.apply`'s handler call, raising on a bad value."""
+"""``apply(session, command)``: :func:`app.session.command_table.apply`'s handler call, raising on a bad value."""
 
 
 def set_up(s: Any, scene: Scene, apply: Apply) -> None:

@@ -26,8 +26,8 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import fi_core as fc
+from app.session import command_table
 from app.session import commands as cmd
-from app.session import dispatch
 from app.session.arms import GHOST_METHODS
 from app.session.frame import Frame, FrameBuilder
 from app.session.loader import BackgroundLoader, Loaded
@@ -176,7 +176,7 @@ class Runner:
         with self._queue_lock:
             pending, self._queue = self._queue, []
         for ticket, command in pending:
-            dispatch.apply(self._session, command)
+            command_table.apply(self._session, command)
             self._applied = max(self._applied, ticket)
 
     # ------------------------------------------------------------------ synchronous driving (tests)

@@ -14,7 +14,6 @@ Invariants kept by every operation:
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -22,17 +21,17 @@ from typing import Any
 import numpy as np
 
 import fi_core as fc
-from app.session import case_player, targets
+from app import trajectories
+from app.defaults import DEFAULT_SPEED_LIMIT
+from app.session import case_player
 from app.session.arms import ARMS, GHOST_METHODS, ArmSet, ArmStepError
 from app.session.case_player import CasePlayer
 from app.session.joint_limits import JointLimitSettings
 from app.session.obstacle import ObstacleSettings
 from app.session.recorder import Recorder
 from app.session.target_source import TargetSource
+from app.session.teaching import Teaching
 from app.session.units import METRES, Units
-
-DEFAULT_SPEED_LIMIT = 2 * math.pi
-"""Default joint speed limit of every displayed arm, rad/s (one turn per second)."""
 
 KEPT_ON_SWITCH = ("method", "law", "joint_speed_limit")
 """Parameters a robot switch keeps (what is compared, and how fast the displayed arms may move); every other
@@ -117,8 +116,6 @@ class Session:
         self._case_titles: dict[str, str] | None = None
         self.last_main_snapshot: fc.Snapshot | None = None
         """The main arm's latest step (the filter view analyses it)."""
-        from app.session.teaching import Teaching  # its sweep imports app.sweep, which imports this module
-
         self.teaching = Teaching()
         label = next((k for k, v in self.robot_choices.items() if tuple(v) == tuple(model_source)), None)
         if label is None:
@@ -142,7 +139,7 @@ class Session:
         self.params = self.defaults.replace(**kept, position_axes=axes, joint_mask=None, obstacle=None, task=task)
         q0 = np.asarray(model.q_default, dtype=float)
         ee = self.chain.link_index(model.ee_link)
-        self.geometry = targets.ArmGeometry.from_chain(self.chain, q0, ee, None, planar)
+        self.geometry = trajectories.ArmGeometry.from_chain(self.chain, q0, ee, None, planar)
         p_ee = self.chain.link_transform(q0, ee)[:3, 3]
         self.obstacle = ObstacleSettings.around(self.geometry.shoulder, p_ee, self.geometry.reach)
         self.recorder = Recorder(ARMS, self.chain.n_dof, self._capacity, self._record_period)
@@ -249,7 +246,8 @@ class Session:
             q = self.arms.main.q
             self.units, self.chain = METRES, self.model.chain
             q_home = np.asarray(self.model.q_default, dtype=float)
-            self.geometry = targets.ArmGeometry.from_chain(self.chain, q_home, model_ee, None, self.model.planar_axes)
+            planar = self.model.planar_axes
+            self.geometry = trajectories.ArmGeometry.from_chain(self.chain, q_home, model_ee, None, planar)
             self.params, self.obstacle = params, obstacle
             self.build_arms(q, model_ee, np.zeros(3))
             self.recorder.rebase(t)

@@ -19,12 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 
 import fi_core as fc
-from app.session.targets import TimeShifted
 from app.session.units import METRES
 from app.sweep import grid as grid_mod
 from app.sweep.engine import SweepResult
 from app.sweep.job import SweepJob
 from app.sweep.scenario import MAX_DURATION, Scenario, default_duration
+from app.trajectories import TimeShifted
 
 POLL_PERIOD = 0.1
 """Seconds of the runner's clock between two polls of the worker."""

@@ -9,7 +9,7 @@ otherwise leaves to the browser dragging it.
 from __future__ import annotations
 
 import fi_core as fc
-from app.session import targets
+from app import trajectories
 
 DRAG = "drag"
 
@@ -36,20 +36,20 @@ class TargetSource:
         self.name, self.reference = DRAG, pose
         self.version += 1
 
-    def follow(self, name: str, geometry: targets.ArmGeometry, start: fc.StaticPose, t: float) -> None:
+    def follow(self, name: str, geometry: trajectories.ArmGeometry, start: fc.StaticPose, t: float) -> None:
         """Play a preset trajectory from ``start`` at simulation time t."""
-        inner = targets.build_trajectory(name, geometry, start)
-        self.name, self.reference = name, targets.Retimed(inner, t, self.speed)
+        inner = trajectories.build_trajectory(name, geometry, start)
+        self.name, self.reference = name, trajectories.Retimed(inner, t, self.speed)
 
     def play(self, name: str, reference: fc.Reference) -> None:
         """Play a case's reference from t = 0 at the current speed."""
-        self.name, self.reference = name, targets.Retimed(reference, 0.0, self.speed)
+        self.name, self.reference = name, trajectories.Retimed(reference, 0.0, self.speed)
         self.version += 1
 
     def set_speed(self, t: float, speed: float) -> None:
         """Change the trajectory speed at time t, keeping the phase continuous."""
         self.speed = speed
-        if isinstance(self.reference, targets.Retimed):
+        if isinstance(self.reference, trajectories.Retimed):
             self.reference = self.reference.with_speed(t, speed)
 
     def pose_at(self, t: float) -> fc.StaticPose:

@@ -1,8 +1,9 @@
 """What each teaching and tuning command does to the session: one function per command of
-:mod:`app.session.teach_commands`, registered into :data:`app.session.dispatch.HANDLERS`.
+:mod:`app.session.teach_commands`, joined with :data:`app.session.dispatch.HANDLERS` in
+:data:`app.session.command_table.HANDLERS`.
 
 As in :mod:`app.session.dispatch`, a bad value raises ``fi_core.InvalidParameterError`` before anything
-changes, and :func:`app.session.dispatch.apply` shows it on the status line.
+changes, and :func:`app.session.command_table.apply` shows it on the status line.
 """
 
 from __future__ import annotations
@@ -105,7 +106,8 @@ def set_up_lesson_step(s: Any, _: tc.SetUpLessonStep) -> None:
 
 def _apply_or_raise(s: Any, command: Any) -> None:
     """Apply one command, letting a rejection raise (a lesson's step either sets up or says why)."""
-    dispatch.HANDLERS[type(command)](s, command)
+    handler = HANDLERS.get(type(command)) or dispatch.HANDLERS[type(command)]  # a lesson sets plots too
+    handler(s, command)
 
 
 HANDLERS: dict[type, Callable[[Any, Any], None]] = {

@@ -2,8 +2,8 @@
 
 The browser builds a :class:`Scenario` from its live session; the command line builds one with
 :func:`from_robot` from a bundled robot and a scenario name, one of :data:`SCENARIOS`: the app's preset
-trajectories (built by ``app.session.targets``, imported here and nowhere else in this package) or one of the paper's
-cases (``app.paper.cases``, in metres).
+trajectories (:mod:`app.trajectories`, which the live session uses too) or one of the paper's cases
+(``app.paper.cases``, in metres). Nothing here imports :mod:`app.session`: a sweep runs without it.
 """
 
 from __future__ import annotations
@@ -14,11 +14,12 @@ from dataclasses import dataclass
 import numpy as np
 
 import fi_core as fc
-from app.session import session as _session
+import robots
+from app import trajectories
+from app.defaults import DEFAULT_SPEED_LIMIT
+from app.paper import cases
 from fi_core.validation import check_array, check_choice, check_scalar
 
-DEFAULT_SPEED_LIMIT = _session.DEFAULT_SPEED_LIMIT
-"""Joint speed limit of the app's arms, rad/s (the session's, so that a sweep runs what the demo runs)."""
 MAX_DURATION = 20.0
 """Longest sweep, s (issue 10: one period of the trajectory, at most 20 s)."""
 STATIC_DURATION = 5.0
@@ -28,15 +29,7 @@ MAX_DT = 0.1
 PAPER_CASES = ("case1", "case2", "case3", "case4")
 """The paper's case studies (``app.paper.cases``)."""
 
-
-def _targets():
-    # The app's preset trajectories: the one import of app.session.targets in this package.
-    from app.session import targets
-
-    return targets
-
-
-SCENARIOS = (*_targets().TRAJECTORIES, *PAPER_CASES)
+SCENARIOS = (*trajectories.TRAJECTORIES, *PAPER_CASES)
 """Every scenario name :func:`from_robot` accepts."""
 
 
@@ -188,9 +181,6 @@ def from_robot(
 
 
 def _from_trajectory(robot: str, name: str, task: str | None) -> Scenario:
-    import robots
-
-    targets = _targets()
     model = robots.load(robot)
     chain = model.chain
     planar = getattr(model, "planar_axes", None)
@@ -201,16 +191,14 @@ def _from_trajectory(robot: str, name: str, task: str | None) -> Scenario:
     params = fc.SimulationParams(task=task, position_axes=axes, joint_speed_limit=DEFAULT_SPEED_LIMIT)
     q0 = np.asarray(model.q_default, dtype=float)
     ee = chain.link_index(model.ee_link)
-    geometry = targets.ArmGeometry.from_chain(chain, q0, ee, None, planar)
+    geometry = trajectories.ArmGeometry.from_chain(chain, q0, ee, None, planar)
     start = fc.Simulation(chain, q0=q0, ee_link=ee).current_pose()
-    reference = targets.build_trajectory(name, geometry, start)
+    reference = trajectories.build_trajectory(name, geometry, start)
     label = f"{robot}, {name}, {task}"
     return Scenario(chain, ee, np.zeros(3), q0, params, reference, default_duration(reference), 1e-3, None, label)
 
 
 def _from_case(name: str, robot: str | None, task: str | None) -> Scenario:
-    from app.paper import cases
-
     case = cases.build(name, units="m")
     if robot is not None and robot != case.robot:
         raise fc.InvalidParameterError("robot", robot, f"{case.robot!r} ({name} is defined on it)")

@@ -12,6 +12,9 @@ The trajectories are built from the arm's own geometry, so they work for every b
   singularity, outside the workspace) and back.
 
 Every trajectory starts at the current target pose, so switching to one never makes the target jump.
+
+Shared by the live demo (:mod:`app.session`) and the headless gain sweep (:mod:`app.sweep`), so it sits
+below both and imports neither.
 """
 
 from __future__ import annotations

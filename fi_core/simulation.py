@@ -94,7 +94,7 @@ class Simulation:
         self.ee_point = np.zeros(3) if ee_point is None else _point3("ee_point", ee_point)
         self._q0 = np.zeros(chain.n_dof) if q0 is None else chain.check_q(q0, "q0")
         self._params = _DEFAULT_PARAMS if params is None else params
-        self._check_params(self._params, self._q0.shape)
+        _check_params(chain, self._params, self._q0.shape)
         self._control_points = None  # None: the end-effector point, built on first use
         if control_points is not None:
             self.set_control_points(control_points)
@@ -145,7 +145,7 @@ class Simulation:
         """Back to t = 0, q = q0 (default: the initial configuration) and Theta = 0."""
         if q0 is not None:
             q0 = self.chain.check_q(q0, "q0")
-            self._check_params(self._params, q0.shape)
+            _check_params(self.chain, self._params, q0.shape)
             self._q0 = q0
         self._t = 0.0
         self._q = self._q0.copy()
@@ -178,7 +178,7 @@ class Simulation:
 
     def set_params(self, params: SimulationParams) -> None:
         """Swap the parameters atomically; Theta is kept unless its shape changes (then it restarts at 0)."""
-        self._check_params(params, self._q.shape)
+        _check_params(self.chain, params, self._q.shape)
         old = self._params
         self._params = params
         if self._theta_shape(params) != self._theta.shape or self._active_of(params).tolist() != self._active.tolist():
@@ -197,36 +197,6 @@ class Simulation:
         # The step's own arithmetic: a simulation started on this pose sees an error of exactly zero.
         p, R, _, _ = self._kinematics(q)
         return StaticPose(p.reshape(-1, 3)[0], quaternion.from_matrix(R.reshape(-1, 3, 3)[0]))
-
-    def _check_params(self, params: SimulationParams, q_shape: tuple[int, ...]) -> None:
-        if not isinstance(params, SimulationParams):
-            raise InvalidParameterError("params", params, "a SimulationParams")
-        if params.joint_mask is not None and len(params.joint_mask) != self.chain.n_dof:
-            raise InvalidParameterError(
-                "joint_mask",
-                params.joint_mask,
-                f"{self.chain.n_dof} booleans, one per joint of " + ", ".join(self.chain.actuated_joint_names),
-            )
-        n_active = len(self._active_of(params))
-        if np.ndim(params.gamma) == 2 and np.shape(params.gamma)[0] != n_active:
-            raise InvalidParameterError(
-                "gamma", params.gamma, f"a scalar or a ({n_active}, {n_active}) matrix (one row per active joint)"
-            )
-        size = params.batch_size
-        if size is not None and (len(q_shape) != 2 or q_shape[0] != size):
-            name = params.per_robot_fields[0]
-            expected = (
-                f"a scalar or ({q_shape[0]},): one value per robot of the batch q of shape {q_shape}"
-                if len(q_shape) == 2
-                else f"a scalar: per-robot gains need a batch q of shape (B, {self.chain.n_dof}), here q is {q_shape}"
-            )
-            raise InvalidParameterError(name, getattr(params, name), expected)
-        if params.joint_limits is not None and params.joint_limits.n != self.chain.n_dof:
-            raise InvalidParameterError(
-                "joint_limits",
-                f"limits of {params.joint_limits.n} joints",
-                f"limits of {self.chain.n_dof} joints, one per joint of " + ", ".join(self.chain.actuated_joint_names),
-            )
 
     def _active_of(self, params: SimulationParams) -> np.ndarray:
         if params.joint_mask is None:
@@ -259,7 +229,7 @@ class Simulation:
             # modified law then run element-last (exact_step._exact_last) without a copy.
             self._gains = np.ascontiguousarray(self._gains.T).T
         self._scalar_single = self._q.ndim == 1 and not isinstance(prm.gamma, np.ndarray)
-        # One robot, every joint active, no secondary objective, the point moved by a joint: the lean step.
+        # One robot, every joint active, no secondary objective, the point moved by a joint: the task on floats.
         self._lean = (
             self._q.ndim == 1
             and self._all_active
@@ -282,35 +252,23 @@ class Simulation:
         """
         if type(dt) is not float or not (0.0 < dt <= 1.0):  # also catches NaN; full checks off the fast path
             dt = check_scalar("dt", dt, low=0.0, high=1.0, low_inclusive=False)
-        if self._lean:
-            return self._step_lean(dt)
         prm = self._params
         ref = (self.reference if self._reference is None else self._reference).sample(self._t)
-        q = self._q
-        active = self._active
-        p, R_ee, J, state = self._kinematics(q, self._rows)  # J (..., 6, n), or (B, 3, n) for a position task
-        if not self._all_active:
-            J = J.take(active, axis=-1)  # (..., 6, n_active)
-        e_p = ref.position - p
-        quat = e_o = None
-        if self._pose:
-            # A batch: e_o straight from R_d R^T (no quaternion; the snapshot derives phi if asked).
-            e_o = quaternion.orientation_error_batch(ref.quat, R_ee) if q.ndim == 2 else None
-            if e_o is None:
-                quat, e_o = quaternion.signed_error(ref.quat, R_ee)  # eq. (34)
-        K, v = task_mod.compute_task(
-            prm.task, prm.position_axes, J, e_p, e_o, ref.velocity, ref.omega, self._gains
-        )  # eqs. (11), (35)
+        q, active = self._q, self._active
         f = f_limits = self._zero_f
-        K_aug, v_aug = K, v
-        if prm.obstacle is not None or prm.joint_limits is not None:
-            cp = self.control_points if prm.obstacle is not None else None
-            K_aug, v_aug, f, f_limits = _augment(prm, self.chain, cp, state, q, active, K, v, self._zero_f)
-        u, theta_new = self._control(K, K_aug, v_aug, dt)
-        u_command = u
+        if self._lean:
+            p, R_ee, K, e_p, quat, v = self._task_lean(q, ref)
+            K_aug, v_aug = K, v
+        else:
+            p, R_ee, K, e_p, quat, v, state = self._task(q, ref)
+            K_aug, v_aug = K, v
+            if prm.obstacle is not None or prm.joint_limits is not None:
+                cp = self.control_points if prm.obstacle is not None else None
+                K_aug, v_aug, f, f_limits = _augment(prm, self.chain, cp, state, q, active, K, v, self._zero_f)
+        u_command, theta_new = _control(prm, self._theta, K, K_aug, v_aug, dt, self._scalar_single)
+        u = u_command
         if prm.joint_speed_limit is not None and len(active):
-            peak = np.max(np.abs(u), axis=-1, keepdims=True)
-            u = u * np.minimum(1.0, prm.joint_speed_limit / np.maximum(peak, 1e-300))
+            u = _limit_speed(u, prm.joint_speed_limit)
         if prm.joint_limit_clamp:  # after the speed limit: it only shrinks components, so that still holds
             u = limits_mod.clamp_velocity_unchecked(prm.joint_limits, q, u, dt, active)
         if self._all_active:
@@ -319,30 +277,54 @@ class Simulation:
             q_dot = np.zeros_like(q)
             q_dot[..., active] = u
         q_new = q + dt * q_dot
-        # One reduction over everything new: a NaN or inf anywhere makes the sum non-finite.
-        total = float(q_new.sum()) + (0.0 if theta_new is None else float(theta_new.sum()))
-        if not math.isfinite(total):
+        if not _all_finite(q_new, theta_new, self._theta_ones):
             self._check_finite(q_new, theta_new)
-        fields = {
-            "q_dot": q_dot,
-            "u_command": u_command,
-            "position": p,
-            "rotation": R_ee,
-            "position_error": e_p,
-            "f": f,
-            "f_limits": f_limits,
-            "joint_limits": prm.joint_limits,
-            "K": K,
-            "K_aug": K_aug,
-            "quat_given": quat,
-        }
-        return self._commit(fields, ref, q_new, theta_new, dt)
+        snap = Snapshot._make(
+            {
+                "t": self._t,
+                "q": q,
+                "q_dot": q_dot,
+                "u_command": u_command,
+                "position": p,
+                "rotation": R_ee,
+                "position_ref": ref.position,
+                "quat_ref": ref.quat,
+                "position_error": e_p,
+                "f": f,
+                "f_limits": f_limits,
+                "joint_limits": prm.joint_limits,
+                "theta": theta_new,
+                "method": prm.method,
+                "K": K,
+                "K_aug": K_aug,
+                "quat_given": quat,
+            }
+        )
+        self._q = q_new
+        if theta_new is not None:
+            self._theta = theta_new
+        self._t += dt
+        return snap
 
-    def _step_lean(self, dt: float) -> Snapshot:
-        """:meth:`step` of one robot without secondary objectives: the task on Python floats, one finite check."""
+    def _task(self, q: np.ndarray, ref) -> tuple:
+        """(p, R_ee, K, e_p, phi or None, v, kinematic state) of the task at q (eqs. 11, 34, 35), any batch."""
+        p, R_ee, J, state = self._kinematics(q, self._rows)  # J (..., 6, n), or (B, 3, n) for a position task
+        if not self._all_active:
+            J = J.take(self._active, axis=-1)  # (..., 6, n_active)
+        e_p = ref.position - p
+        quat = e_o = None
+        if self._pose:
+            # A batch: e_o straight from R_d R^T (no quaternion; the snapshot derives phi if asked).
+            e_o = quaternion.orientation_error_batch(ref.quat, R_ee) if q.ndim == 2 else None
+            if e_o is None:
+                quat, e_o = quaternion.signed_error(ref.quat, R_ee)  # eq. (34)
         prm = self._params
-        ref = (self.reference if self._reference is None else self._reference).sample(self._t)
-        q = self._q
+        K, v = task_mod.compute_task(prm.task, prm.position_axes, J, e_p, e_o, ref.velocity, ref.omega, self._gains)
+        return p, R_ee, K, e_p, quat, v, state
+
+    def _task_lean(self, q: np.ndarray, ref) -> tuple:
+        """:meth:`_task` of one robot with every joint active and all three position axes, on Python floats
+        (fewer NumPy calls than the array path, with the same result); no kinematic state (nothing reads it)."""
         p, R_ee, J, _ = self._kinematics.single(q)  # J (6, n)
         (px, py, pz), (rx, ry, rz), (vx, vy, vz) = p.tolist(), ref.position.tolist(), ref.velocity.tolist()
         ex, ey, ez = rx - px, ry - py, rz - pz
@@ -350,55 +332,10 @@ class Simulation:
         if self._pose:
             quat, (ox, oy, oz) = quaternion.signed_error_floats(ref.quat, R_ee)  # eq. (34)
             wx, wy, wz = ref.omega.tolist()
-            K = J
             v = (vx + g[0] * ex, vy + g[1] * ey, vz + g[2] * ez, wx + g[3] * ox, wy + g[4] * oy, wz + g[5] * oz)
-            v = np.array(v)  # eq. (35)
-        else:
-            quat, K = None, J[:3]
-            v = np.array((vx + g[0] * ex, vy + g[1] * ey, vz + g[2] * ez))  # eq. (11)
-        u, theta_new = self._control(K, K, v, dt)
-        u_command = u
-        if prm.joint_speed_limit is not None:
-            peak = float(np.max(np.abs(u)))
-            u = u * min(1.0, prm.joint_speed_limit / max(peak, 1e-300))
-        q_new = q + dt * u  # (no clamp: it needs joint_limits, which take the general step)
-        # One product each: a NaN or inf anywhere makes it non-finite (an overflow only costs the full check).
-        if not (
-            math.isfinite(q_new.dot(q_new))
-            and (theta_new is None or math.isfinite(theta_new.ravel().dot(self._theta_ones)))
-        ):
-            self._check_finite(q_new, theta_new)
-        fields = {
-            "q_dot": u,
-            "u_command": u_command,
-            "position": p,
-            "rotation": R_ee,
-            "position_error": np.array((ex, ey, ez)),
-            "f": self._zero_f,
-            "f_limits": self._zero_f,
-            "joint_limits": None,
-            "K": K,
-            "K_aug": K,
-            "quat_given": quat,
-        }
-        return self._commit(fields, ref, q_new, theta_new, dt)
-
-    def _commit(self, fields: dict, ref, q_new: np.ndarray, theta_new: np.ndarray | None, dt: float) -> Snapshot:
-        """The snapshot of the step just computed (``fields`` plus what every step shares), then the new state."""
-        fields.update(
-            t=self._t,
-            q=self._q,
-            position_ref=ref.position,
-            quat_ref=ref.quat,
-            theta=theta_new,
-            method=self._params.method,
-        )
-        snap = Snapshot._make(fields)
-        self._q = q_new
-        if theta_new is not None:
-            self._theta = theta_new
-        self._t += dt
-        return snap
+            return p, R_ee, J, np.array((ex, ey, ez)), quat, np.array(v)  # eq. (35)
+        v = (vx + g[0] * ex, vy + g[1] * ey, vz + g[2] * ez)  # eq. (11)
+        return p, R_ee, J[:3], np.array((ex, ey, ez)), None, np.array(v)
 
     def _check_finite(self, q_new: np.ndarray, theta_new: np.ndarray | None) -> None:
         if not (np.all(np.isfinite(q_new)) and (theta_new is None or np.all(np.isfinite(theta_new)))):
@@ -407,31 +344,6 @@ class Simulation:
                 f"the {method} step at t = {self._t:.4f} s produced non-finite values; state left unchanged"
             )
 
-    def _control(
-        self, K: np.ndarray, K_aug: np.ndarray, v_aug: np.ndarray, dt: float
-    ) -> tuple[np.ndarray, np.ndarray | None]:
-        """(u, Theta after the step or None) of the current method, before the speed limit."""
-        prm = self._params
-        if K.shape[-1] == 0:
-            return np.zeros(K.shape[:-2] + (0,)), None
-        method = prm.method
-        if method == "fi":
-            if self._scalar_single:
-                theta_new = integrate_scalar_single(self._theta, K_aug, prm.gamma, dt, prm.law, prm.integrator)
-            else:
-                theta_new = integrate_theta(self._theta, K_aug, prm.gamma, dt, prm.law, prm.integrator)
-            if prm.modified:
-                return control.modified_control(theta_new, K_aug, v_aug), theta_new  # eq. (21) / (24)
-            return control.plain_control(theta_new, v_aug), theta_new
-        if method == "pinv":
-            return control.pinv_control(K_aug, v_aug), None
-        if method == "dls":
-            # The damping schedule reads w of the task rows K, not of K_+ (7 x 6 for pose + obstacle on a
-            # 6-DoF arm, whose w is always 0); without an obstacle K_+ is K and dls_control computes it.
-            w = None if K_aug is K else control.manipulability(K)
-            return control.dls_control(K_aug, v_aug, prm.dls_delta, prm.dls_w0, w), None
-        return control.transpose_control(K_aug, v_aug, prm.transpose_alpha), None
-
 
 @functools.lru_cache(maxsize=64)
 def _all_joints(n: int) -> np.ndarray:
@@ -439,6 +351,90 @@ def _all_joints(n: int) -> np.ndarray:
     out = np.arange(n)
     out.setflags(write=False)
     return out
+
+
+def _check_params(chain: Chain, params: SimulationParams, q_shape: tuple[int, ...]) -> None:
+    """Raise if ``params`` do not fit the chain and the shape of q (see :class:`Simulation`'s Raises)."""
+    if not isinstance(params, SimulationParams):
+        raise InvalidParameterError("params", params, "a SimulationParams")
+    if params.joint_mask is not None and len(params.joint_mask) != chain.n_dof:
+        raise InvalidParameterError(
+            "joint_mask",
+            params.joint_mask,
+            f"{chain.n_dof} booleans, one per joint of " + ", ".join(chain.actuated_joint_names),
+        )
+    n_active = _n_active(chain, params)
+    if np.ndim(params.gamma) == 2 and np.shape(params.gamma)[0] != n_active:
+        raise InvalidParameterError(
+            "gamma", params.gamma, f"a scalar or a ({n_active}, {n_active}) matrix (one row per active joint)"
+        )
+    size = params.batch_size
+    if size is not None and (len(q_shape) != 2 or q_shape[0] != size):
+        name = params.per_robot_fields[0]
+        expected = (
+            f"a scalar or ({q_shape[0]},): one value per robot of the batch q of shape {q_shape}"
+            if len(q_shape) == 2
+            else f"a scalar: per-robot gains need a batch q of shape (B, {chain.n_dof}), here q is {q_shape}"
+        )
+        raise InvalidParameterError(name, getattr(params, name), expected)
+    if params.joint_limits is not None and params.joint_limits.n != chain.n_dof:
+        raise InvalidParameterError(
+            "joint_limits",
+            f"limits of {params.joint_limits.n} joints",
+            f"limits of {chain.n_dof} joints, one per joint of " + ", ".join(chain.actuated_joint_names),
+        )
+
+
+def _n_active(chain: Chain, params: SimulationParams) -> int:
+    return chain.n_dof if params.joint_mask is None else int(np.count_nonzero(params.joint_mask))
+
+
+def _control(
+    prm: SimulationParams,
+    theta: np.ndarray,
+    K: np.ndarray,
+    K_aug: np.ndarray,
+    v_aug: np.ndarray,
+    dt: float,
+    single: bool,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """(u, Theta after the step or None) of ``prm.method``, before the speed limit; ``single``: one robot and
+    a scalar gamma (the FI's single-robot integrator)."""
+    if K.shape[-1] == 0:
+        return np.zeros(K.shape[:-2] + (0,)), None
+    method = prm.method
+    if method == "fi":
+        integrate = integrate_scalar_single if single else integrate_theta
+        theta_new = integrate(theta, K_aug, prm.gamma, dt, prm.law, prm.integrator)
+        if prm.modified:
+            return control.modified_control(theta_new, K_aug, v_aug), theta_new  # eq. (21) / (24)
+        return control.plain_control(theta_new, v_aug), theta_new
+    if method == "pinv":
+        return control.pinv_control(K_aug, v_aug), None
+    if method == "dls":
+        # The damping schedule reads w of the task rows K, not of K_+ (7 x 6 for pose + obstacle on a
+        # 6-DoF arm, whose w is always 0); without an obstacle K_+ is K and dls_control computes it.
+        w = None if K_aug is K else control.manipulability(K)
+        return control.dls_control(K_aug, v_aug, prm.dls_delta, prm.dls_w0, w), None
+    return control.transpose_control(K_aug, v_aug, prm.transpose_alpha), None
+
+
+def _limit_speed(u: np.ndarray, limit: float) -> np.ndarray:
+    """u scaled uniformly (per robot) so that no joint exceeds ``limit``; Python floats for one robot."""
+    if u.ndim == 1:
+        return u * min(1.0, limit / max(float(np.max(np.abs(u))), 1e-300))
+    peak = np.max(np.abs(u), axis=-1, keepdims=True)
+    return u * np.minimum(1.0, limit / np.maximum(peak, 1e-300))
+
+
+def _all_finite(q_new: np.ndarray, theta_new: np.ndarray | None, theta_ones: np.ndarray) -> bool:
+    """Whether q and Theta after the step are finite, by one reduction each: a NaN or inf anywhere makes it
+    non-finite (for one robot a product, whose overflow only costs the full check)."""
+    if q_new.ndim == 1:
+        return math.isfinite(q_new.dot(q_new)) and (
+            theta_new is None or math.isfinite(theta_new.ravel().dot(theta_ones))
+        )
+    return math.isfinite(float(q_new.sum()) + (0.0 if theta_new is None else float(theta_new.sum())))
 
 
 def _point_kinematics(chain: Chain, link: int, point: np.ndarray) -> PointKinematics | _GeneralKinematics:

@@ -251,6 +251,45 @@ def test_export_button_downloads_the_csv_at_once(demo, monkeypatch):
     assert sent[0][1].decode().splitlines()[0].startswith("arm,method,t_s,session_t_s,q1_rad")
 
 
+def test_garbage_in_the_real_widgets_becomes_a_rejected_command_never_an_exception(demo):
+    # What a browser can put into the panel's own widgets once viser has cast it to the widget's type (a
+    # log slider's tuple of any length with any float, a slider's NaN or -1e300, a box's text, radii of the
+    # wrong length, a gizmo's non-finite pose) goes the real way: widget -> binding -> handler -> command ->
+    # session, which refuses it with a notice and changes nothing.
+    session = demo.runner.session
+    before, obstacle_before, ghosts = session.params, demo.runner.frame.obstacle, demo.runner.frame.ghosts
+    notices = []
+    for tuple_value, value, text in [
+        ((1e9,), float("nan"), "abc"),  # 10 ** 1e9 overflows
+        ((float("nan"),), float("inf"), "nan"),
+        ((), float("-inf"), "1e999"),
+        ((float("nan"), 2.0), -1e300, "-5"),
+    ]:
+        for control in ("gui_gamma", "gui_dls_w0", "gui_alpha"):
+            getattr(demo.gui, control).value = tuple_value
+            notices.append(settle(demo).notice)
+        for control in ("gui_lambda_p", "gui_lambda_o", "gui_dls_delta", "gui_speed_limit", "gui_time_scale"):
+            getattr(demo.gui, control).value = value
+            notices.append(settle(demo).notice)
+        for control in ("gui_gamma_box", "gui_dls_w0_box", "gui_alpha_box"):
+            getattr(demo.gui, control).value = text  # not a positive number: the box sends nothing
+    for radii in ((0.1, 0.2), (float("nan"), 0.1, 0.1)):
+        demo.gui.gui_radii.value = radii
+        notices.append(settle(demo).notice)
+    for position in ((float("nan"), 0.0, 0.0), [0.3]):  # one element: refused before it is stored
+        event = type("Event", (), {"target": type("Target", (), {"position": position, "wxyz": (1.0, 0.0, 0.0, 0.0)})})
+        demo.scene.on_target_gizmo(event)
+        notices.append(settle(demo).notice)
+    assert all(n is not None and n.startswith("rejected") for n in notices), notices
+    after, frame = session.params, demo.runner.frame
+    for name in ("gamma", "lambda_p", "lambda_o", "dls_delta", "dls_w0", "joint_speed_limit", "method", "obstacle"):
+        assert getattr(after, name) == getattr(before, name), name
+    assert frame.obstacle.alpha == obstacle_before.alpha
+    np.testing.assert_array_equal(frame.obstacle.radii, obstacle_before.radii)
+    assert frame.ghosts == ghosts and frame.error is None and frame.playing and frame.time_scale == 1.0
+    assert frame.target_position.shape == (3,) and np.all(np.isfinite(frame.target_position))
+
+
 # ------------------------------------------------------------------ gizmos (only a browser fires them)
 def test_gizmo_callbacks_queue_the_pose(demo):
     class Event:

@@ -128,13 +128,8 @@ def method(label: str) -> cmd.UpdateParams:
     return cmd.UpdateParams.of(method=m, law=law)
 
 
-def gamma_exponent(exponent: float) -> cmd.UpdateParams:
-    """Gamma slider, log scale: Gamma = 10 ** exponent, 1/(s m^2)."""
-    return cmd.UpdateParams.of(gamma=pow10(exponent))
-
-
 def gamma(value: float) -> cmd.UpdateParams:
-    """Gamma's value box: Gamma itself, 1/(s m^2)."""
+    """Gamma, 1/(s m^2): its value box, and its log slider through :class:`app.view.log_control.LogControl`."""
     return cmd.UpdateParams.of(gamma=number(value))
 
 
@@ -152,13 +147,8 @@ def dls_delta(value: float) -> cmd.UpdateParams:
     return cmd.UpdateParams.of(dls_delta=number(value))
 
 
-def dls_w0_exponent(exponent: float) -> cmd.UpdateParams:
-    """DLS w0, log scale: w0 = 10 ** exponent (m^3, or m^2 for a planar task)."""
-    return cmd.UpdateParams.of(dls_w0=pow10(exponent))
-
-
 def dls_w0(value: float) -> cmd.UpdateParams:
-    """DLS w0's value box: w0 itself (m^3, or m^2 for a planar task)."""
+    """DLS w0 (m^3, or m^2 for a planar task): its value box and its log slider (``LogControl``)."""
     return cmd.UpdateParams.of(dls_w0=number(value))
 
 
@@ -171,13 +161,8 @@ def obstacle_enabled(enabled: bool) -> cmd.UpdateObstacle:
     return cmd.UpdateObstacle(enabled=enabled)
 
 
-def obstacle_alpha_exponent(exponent: float) -> cmd.UpdateObstacle:
-    """alpha_f slider, log scale: alpha_f = 10 ** exponent."""
-    return cmd.UpdateObstacle(alpha=pow10(exponent))
-
-
 def obstacle_alpha(value: float) -> cmd.UpdateObstacle:
-    """alpha_f's value box: alpha_f itself."""
+    """alpha_f: its value box and its log slider (``LogControl``)."""
     return cmd.UpdateObstacle(alpha=number(value))
 
 

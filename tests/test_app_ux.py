@@ -120,6 +120,22 @@ def test_a_value_the_session_refuses_is_shown_as_refused_and_the_box_snaps_back(
     assert demo.gui.gui_gamma_box.value == "1e4"
 
 
+class WatchedLock:
+    """A lock that sets ``contended`` when a thread has to wait for it (someone else holds it)."""
+
+    def __init__(self, lock) -> None:
+        self.lock, self.contended = lock, threading.Event()
+
+    def __enter__(self):
+        if not self.lock.acquire(blocking=False):
+            self.contended.set()
+            self.lock.acquire()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.lock.release()
+
+
 def browser_moves(slider, exponent: float) -> None:
     """What viser's event loop does with a browser's slider message before any callback runs."""
     slider._impl.value = (exponent,)
@@ -141,6 +157,8 @@ def test_a_fast_drag_whose_callbacks_finish_out_of_order_ends_at_the_last_value(
         return real_submit(command)
 
     bindings.submit = submit
+    waiting = WatchedLock(bindings._lock)  # says when a second callback waits for the first to finish
+    bindings._lock = waiting
     event = viser.GuiEvent(client=None, client_id=0, target=slider)  # what viser passes (no client needed)
     browser_moves(slider, 8.0)
     early = threading.Thread(target=bindings.on_update, args=(binding, event))
@@ -149,7 +167,9 @@ def test_a_fast_drag_whose_callbacks_finish_out_of_order_ends_at_the_last_value(
     browser_moves(slider, 10.0)  # the drag's end arrives while the first callback is still running
     late = threading.Thread(target=bindings.on_update, args=(binding, event))
     late.start()
-    late.join(0.5)  # room for a racing callback to finish first (the bug); one that waits its turn is fine
+    # Release the first callback only once the late one has either run through (the bug: its command goes
+    # first) or is waiting its turn: no timing decides which of the two the test sees.
+    assert wait_for(lambda: not late.is_alive() or waiting.contended.is_set(), timeout=60)
     release.set()
     early.join(60)
     late.join(60)

@@ -7,6 +7,8 @@ under ``if TYPE_CHECKING:`` are left out (they never run).
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -171,3 +173,20 @@ def test_layers_point_one_way(package, forbidden):
 )
 def test_no_viser_or_urdf_parser_below_its_layer(package, library):
     assert [m for m in _within(package) if library in _external(m)] == []
+
+
+@pytest.mark.parametrize(
+    "modules",
+    [
+        # what the sweep's worker process imports to run a Scenario it was handed
+        "app.sweep.job, app.sweep.engine, app.sweep.scenario",
+        # the session layer (a robot is loaded later, in the background)
+        "app.session.runner, app.session.session, app.session.command_table",
+    ],
+)
+def test_importing_the_sweep_or_the_session_loads_no_urdf_loader(modules):
+    # robots imports yourdfpy and trimesh (seconds of start-up): only code that loads a robot pays for it.
+    code = f"import sys; import {modules}; print(sorted({{'robots', 'trimesh', 'yourdfpy'}} & set(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"

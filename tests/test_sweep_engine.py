@@ -77,9 +77,8 @@ def test_lambda_o_cells_and_batches_follow_fi_core(ur5_line):
     _check_cells(ur5_line, g, result, [(2, 1), (0, 0)])
     batches = engine.plan_batches(g)
     assert sorted(np.concatenate(batches).tolist()) == list(range(g.size))
-    expected = 1 if all(grid.is_per_element(n) for n in ("lambda_o", "gamma")) else None
-    if expected:
-        assert len(batches) == 1 and result.runs == 1
+    assert grid.is_per_element("lambda_o") and grid.is_per_element("gamma")  # fi_core takes both per robot
+    assert len(batches) == 1 and result.runs == 1  # so the whole grid is one batched run
 
 
 def test_obstacle_sweep_splits_alpha_and_reports_the_closest_approach():
@@ -88,8 +87,9 @@ def test_obstacle_sweep_splits_alpha_and_reports_the_closest_approach():
     result = engine.run_sweep(sc, g)
     assert "min_obstacle_distance" in result.metrics and result.units["min_obstacle_distance"] == "m"
     _check_cells(sc, g, result, [(0, 0), (1, 1)])
-    if not grid.is_per_element("alpha_f"):  # one batch per alpha value (the y gain is batched if fi_core can)
-        assert len(engine.plan_batches(g)) >= 2
+    # alpha_f is one value per Obstacle, lambda_p one per robot: one batched run per alpha_f value.
+    assert not grid.is_per_element("alpha_f") and grid.is_per_element("lambda_p")
+    assert len(engine.plan_batches(g)) == 2 and result.runs == 2
 
 
 def _prismatic_scenario() -> scenario.Scenario:

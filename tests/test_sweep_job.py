@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 from conftest import wait_for
@@ -51,12 +49,11 @@ def test_cancel_stops_the_worker_promptly():
     try:
         assert _poll_until(lambda: sweep.poll().fraction > 0.0), "no progress arrived"
         assert sweep.state == "running"
-        asked = time.monotonic()
         sweep.cancel()
         assert sweep.wait(timeout=DEADLINE)
-        stopped = time.monotonic() - asked
-        assert sweep.state == "cancelled"
-        assert stopped < 10.0, f"took {stopped:.1f} s to stop"  # the engine checks every n_steps / 200 steps
+        # Stopped by the cancel, long before the end (the engine checks every n_steps / 200 steps): no
+        # result, and the progress it reached is far from done.
+        assert sweep.state == "cancelled" and sweep.poll().fraction < 0.5
         assert not sweep.worker_alive
         with pytest.raises(engine.SweepCancelledError, match="cancelled"):
             sweep.result(timeout=1.0)

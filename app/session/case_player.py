@@ -11,8 +11,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from app.paper import cases
-
 CASE_UNITS = {"case1": "m", "case2": "m", "case3": "cm", "case4": "m"}
 """The length unit the demo runs each case in (the view always shows metres)."""
 
@@ -34,14 +32,22 @@ WATCH = {
 """What to look at in each case, shown in the panel under the paper's claim."""
 
 
+def _cases() -> Any:
+    # Imported on first use: app.paper.cases loads robots (yourdfpy, trimesh: seconds), which importing the
+    # session layer does not need (a robot is loaded in the background, app.session.loader).
+    from app.paper import cases
+
+    return cases
+
+
 def titles() -> dict[str, str]:
     """Case name -> title, e.g. ``{"case1": "Case I - internal singularities", ...}``."""
-    return {name: spec.title for name, spec in cases.CASES.items()}
+    return {name: spec.title for name, spec in _cases().CASES.items()}
 
 
 def describe(name: str) -> str:
     """Markdown: the case's title, what the paper claims and what to watch."""
-    spec = cases.CASES[name]
+    spec = _cases().CASES[name]
     return f"**{spec.title}.** The paper: {spec.claim}  \n{WATCH[name]}"
 
 
@@ -51,7 +57,7 @@ def build(name: str) -> Any:
     Raises:
         InvalidParameterError: unknown case (lists the valid ones).
     """
-    return cases.build(name, units=CASE_UNITS.get(name, "m"))
+    return _cases().build(name, units=CASE_UNITS.get(name, "m"))
 
 
 class CasePlayer:

@@ -14,10 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 import fi_core as fc
-import robots
 from app import trajectories
 from app.defaults import DEFAULT_SPEED_LIMIT
-from app.paper import cases
 from fi_core.validation import check_array, check_choice, check_scalar
 
 MAX_DURATION = 20.0
@@ -181,6 +179,10 @@ def from_robot(
 
 
 def _from_trajectory(robot: str, name: str, task: str | None) -> Scenario:
+    # Imported here, not above: robots loads yourdfpy and trimesh (seconds), which the sweep's worker
+    # process, handed a built Scenario, never needs.
+    import robots
+
     model = robots.load(robot)
     chain = model.chain
     planar = getattr(model, "planar_axes", None)
@@ -199,6 +201,8 @@ def _from_trajectory(robot: str, name: str, task: str | None) -> Scenario:
 
 
 def _from_case(name: str, robot: str | None, task: str | None) -> Scenario:
+    from app.paper import cases  # here, not above: it loads robots (see _from_trajectory)
+
     case = cases.build(name, units="m")
     if robot is not None and robot != case.robot:
         raise fc.InvalidParameterError("robot", robot, f"{case.robot!r} ({name} is defined on it)")

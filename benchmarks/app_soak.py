@@ -5,15 +5,17 @@ Chromium through Playwright, and every ``--every`` seconds prints the real-time 
 the server process's CPU use (% of one core, from /proc) and its resident memory. At the end it prints the
 RTF range, the mean CPU and the RSS at start and end.
 
-    python3 benchmarks/app_soak.py --robot ur5 --minutes 10
-    python3 benchmarks/app_soak.py --robot panda --minutes 2 --ghosts none
-    python3 benchmarks/app_soak.py --robot ur5 --minutes 3 --every 5 --sweep   # RTF while gain maps run
+    python benchmarks/app_soak.py --robot ur5 --minutes 10
+    python benchmarks/app_soak.py --robot panda --minutes 2 --ghosts none
+    python benchmarks/app_soak.py --robot ur5 --minutes 3 --every 5 --sweep   # RTF while gain maps run
+    python benchmarks/app_soak.py --quick      # 15 s, a sample every 5 s (a smoke run)
 
 With ``--sweep`` the script presses the Gain map folder's *Sweep* button in the page (12 x 12 cells of one
 period of the trajectory, the default) and presses it again whenever a sweep is done, so that a sweep's worker
 process runs during the whole measurement; each sample says whether a sweep was running.
 
-Linux only (/proc). Never downloads anything: the browser is /usr/bin/chromium.
+Linux only (/proc). Never downloads anything: the browser is /usr/bin/chromium (a missing one, or a missing
+Playwright, ends the script at once with one line, as does a server that exits or prints no URL).
 """
 
 from __future__ import annotations
@@ -22,14 +24,13 @@ import argparse
 import os
 import re
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-from tests.browser_flags import CHROMIUM, CHROMIUM_ARGS  # noqa: E402  (one list for every script)
+from bench_support import REPO, Child, fail, require, run  # benchmarks/ is on sys.path when this script runs
+
+from tests.browser_flags import CHROMIUM, CHROMIUM_ARGS  # one list for every script (the repository is on the path)
 
 RTF_PATTERN = re.compile(r"RTF (\d+\.\d+) \(target")
 COST_PATTERN = re.compile(r"(\d+) µs per step")
@@ -78,22 +79,12 @@ def rss_mib(pid: int) -> float:
     return float("nan")
 
 
-def start_server(args: argparse.Namespace) -> tuple[subprocess.Popen, str]:
+def start_server(args: argparse.Namespace) -> tuple[Child, str]:
     cmd = [sys.executable, "-m", "app.cli", "--robot", args.robot, "--port", "0", "--ghosts", args.ghosts]
     if args.scenario != "drag":
         cmd += ["--scenario", args.scenario]
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    deadline = time.time() + 60
-    assert proc.stdout is not None
-    while time.time() < deadline:
-        line = proc.stdout.readline()
-        if not line:
-            break
-        match = re.search(r"open (http://\S+)", line)
-        if match:
-            return proc, match.group(1)
-    proc.kill()
-    raise SystemExit(f"the server did not print its URL (exit code {proc.poll()})")
+    server = Child(cmd, "the demo server")
+    return server, server.wait_for(r"open (http://\S+)", timeout=180).group(1)
 
 
 def dismiss_notices(page) -> None:
@@ -118,13 +109,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--every", type=float, default=30.0, help="seconds between samples")
     parser.add_argument("--scenario", default="line through singularity", help="target source ('drag' = static)")
     parser.add_argument("--ghosts", default="dls,pinv")
-    parser.add_argument("--sweep", action="store_true", help="keep a 12 x 12 gain map running (issue 10)")
+    parser.add_argument("--sweep", action="store_true", help="keep a 12 x 12 gain map running")
+    parser.add_argument("--quick", action="store_true", help="15 s, a sample every 5 s (a smoke run)")
     args = parser.parse_args(argv)
+    if args.quick:
+        args.minutes, args.every = 0.25, 5.0
     if not Path(CHROMIUM).exists():
-        raise SystemExit(f"{CHROMIUM} not found: install Debian's chromium (apt-get install chromium)")
+        fail(f"{CHROMIUM} not found: install Debian's chromium (sudo apt-get install -y chromium)")
+    require("playwright.sync_api")
     from playwright.sync_api import sync_playwright
 
-    proc, url = start_server(args)
+    server, url = start_server(args)
+    proc = server.proc
     samples: list[tuple[float, float, float, float | None, bool]] = []
     try:
         with sync_playwright() as p:
@@ -146,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{0.0:7.0f} {'-':>6} {'-':>7} {rss0:8.1f}", flush=True)
             while time.time() - t0 < args.minutes * 60:
                 time.sleep(min(args.every, max(0.0, args.minutes * 60 - (time.time() - t0))))
+                server.check_alive()
                 cpu1, wall1, chrome1 = cpu_seconds(proc.pid), time.time(), browser_cpu_seconds(proc.pid)
                 cpu = 100.0 * (cpu1 - cpu0) / (wall1 - wall0)
                 chrome = 100.0 * (chrome1 - chrome0) / (wall1 - wall0)
@@ -170,11 +167,7 @@ def main(argv: list[str] | None = None) -> int:
             page.screenshot(path=str(shot))
             browser.close()
     finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        server.stop()
     rtfs = [s[3] for s in samples if s[3] is not None]
     cpus = [s[1] for s in samples]
     load = Path("/proc/loadavg").read_text().split()[:3]
@@ -195,4 +188,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run(main))

@@ -1,7 +1,7 @@
 """Cost of the demo's simulation step and of its render loop, per robot, headless (the docs/app.md table).
 
-Run: ``PYTHONPATH=. python benchmarks/app_step_cost.py`` (about a minute on the shared 2-core machine;
-``--quick`` for a smoke run; ``--robots ur5 panda`` for some robots only). Prints one markdown table, the one
+Run: ``python benchmarks/app_step_cost.py`` (about a minute on the shared 2-core machine; ``--quick`` for a
+smoke run on the UR5; ``--robots ur5 panda`` for some robots only). Prints one markdown table, the one
 of docs/app.md's *Performance* section; progress goes to stderr.
 
 Everything runs in this process, on the app's own code, with no browser connected: for each robot a
@@ -200,11 +200,11 @@ def measure_robot(name: str, settings: Settings) -> Row:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     default = [name for name in TABLE_ROBOTS if name in robots.available()]
-    parser.add_argument("--robots", nargs="+", default=default, help=f"bundled robots (default: {' '.join(default)})")
+    parser.add_argument("--robots", nargs="+", help=f"bundled robots (default: {' '.join(default)}; ur5 with --quick)")
     parser.add_argument("--rounds", type=int, default=25, help="interleaved rounds per robot (medians taken)")
     parser.add_argument("--quick", action="store_true", help="a few short rounds (a smoke run)")
     args = parser.parse_args(argv)
-    names = check_robots(args.robots)
+    names = check_robots(args.robots or (["ur5"] if args.quick else default))
     warmup = round(WINDOW_SECONDS / 1e-3)  # one chart window of 1 ms steps
     settings = Settings(2, 8, 100) if args.quick else Settings(args.rounds, 200, warmup)
     start = time.perf_counter()

@@ -1,6 +1,6 @@
 """Cost of the joint-limit mode in one closed-loop step (``Simulation.step``), measured in one run.
 
-Run: ``PYTHONPATH=. python benchmarks/joint_limits_benchmark.py`` (about a minute; ``--quick`` for a smoke
+Run: ``python benchmarks/joint_limits_benchmark.py`` (about a minute; ``--quick`` for a smoke
 run). The UR5 and the Panda (``robots.load``) track a circle (pose and position tasks) with FI (gamma = 1e4),
 pinv and DLS, dt = 1 ms, in three modes: ``off`` (``joint_limits=None``: the hot path must cost what it did
 before the mode existed), ``objective`` (the limit row of eqs. 23-25) and ``objective+clamp`` (plus the hard

@@ -7,11 +7,12 @@ receive frames markedly slower than a lone one; one client stops reading (a stal
 server RSS and threads before/after, download per client, real-time factor (the runner's ``rtf``), frames/s
 per client, what the guard refused, how many broadcast frames were encoded once and sent to several clients.
 
-    PYTHONPATH=. python benchmarks/load.py            # 30 s hold, 3 min churn, steps to 150 clients
-    PYTHONPATH=. python benchmarks/load.py --quick    # ~1 min
-    PYTHONPATH=. python benchmarks/load.py --no-guard # viser without app.guard (the "before" figures)
+    python benchmarks/load.py            # 30 s hold, 3 min churn, steps to 150 clients
+    python benchmarks/load.py --quick    # ~1 min
+    python benchmarks/load.py --no-guard # viser without app.guard (the "before" figures)
 
-Linux only (/proc). Bounded: every phase has a fixed duration and at most ``--max-clients`` clients.
+Linux only (/proc). Bounded: every phase has a fixed duration and at most ``--max-clients`` clients. A client
+process that dies, or a join in which no client connects, ends the run with one line saying why.
 """
 
 from __future__ import annotations
@@ -26,6 +27,12 @@ import threading
 import time
 from pathlib import Path
 from typing import Any
+
+import bench_support  # benchmarks/ is on sys.path when this script runs
+from bench_support import BenchmarkError
+
+REPLY_TIMEOUT = 300.0
+"""s: the longest the client process may take to answer one command (a join waits up to 120 s)."""
 
 
 def start_demo(guard: bool) -> tuple[Any, Any, Any]:
@@ -65,6 +72,7 @@ class _Client:
         self.ready = asyncio.Event()
         self.task: asyncio.Task | None = None
         self.closed = False
+        self.error: str | None = None
 
 
 async def _run_client(port: int, client: _Client, stall: bool) -> None:
@@ -90,8 +98,8 @@ async def _run_client(port: int, client: _Client, stall: bool) -> None:
                 client.frames += 1
                 if not client.ready.is_set() and any(m["type"] == "ReplayDoneMessage" for m in decode_frame(frame)):
                     client.ready.set()
-    except Exception:
-        pass
+    except Exception as exc:  # reported with the join's reply (a refused or dropped client is data, not a crash)
+        client.error = f"{type(exc).__name__}: {exc}"
     finally:
         client.closed = True
         client.ready.set()
@@ -121,7 +129,8 @@ def client_process(port: int, pipe: Any) -> None:
                 ok = [c for c in new if not c.closed]
                 if not stall:
                     clients.extend(new)
-                pipe.send((elapsed, len(ok), statistics.median([c.bytes for c in new]) if new else 0))
+                error = next((c.error for c in new if c.error), None)
+                pipe.send((elapsed, len(ok), statistics.median([c.bytes for c in new]) if new else 0, error))
             elif command[0] == "leave":
                 for c in clients[: command[1]]:
                     c.task.cancel()
@@ -186,10 +195,21 @@ def run(args: argparse.Namespace) -> None:
     parent, child = ctx.Pipe()
     proc = ctx.Process(target=client_process, args=(server.get_port(), child), daemon=True)
     proc.start()
+    child.close()  # the child's end lives in the child only: its death then ends parent.recv()
 
     def ask(*command: Any) -> Any:
         parent.send(command)
-        return parent.recv()
+        deadline = time.monotonic() + REPLY_TIMEOUT
+        while not parent.poll(0.5):
+            if not proc.is_alive():
+                raise BenchmarkError(f"the client process died (exit code {proc.exitcode}) during {command[0]!r}")
+            if time.monotonic() > deadline:
+                raise BenchmarkError(f"the client process did not answer {command[0]!r} within {REPLY_TIMEOUT:g} s")
+        try:
+            reply = parent.recv()
+        except EOFError:
+            raise BenchmarkError(f"the client process died (exit code {proc.exitcode}) during {command[0]!r}") from None
+        return reply
 
     try:
         time.sleep(2.0)  # the runner settles
@@ -198,7 +218,9 @@ def run(args: argparse.Namespace) -> None:
         rows.append(("load average (1 min) at the start", f"{os.getloadavg()[0]:.1f}"))
         with Sampler(demo) as sampler:
             sampler.window()
-            elapsed, ok, download = ask("join", args.burst)
+            elapsed, ok, download, error = ask("join", args.burst)
+            if ok == 0:  # nothing to measure: say why (e.g. the client cannot import what it needs)
+                raise BenchmarkError(f"none of {args.burst} clients connected; the first error: {error}")
             rows.append((f"{args.burst} clients join at once", f"{ok} served in {elapsed:.1f} s"))
             rows.append(("download per new client", f"{download / 1e6:.1f} MB"))
             cpu0, wall0 = time.process_time(), time.monotonic()  # this process: the server
@@ -235,7 +257,7 @@ def run(args: argparse.Namespace) -> None:
             for target in args.steps:
                 if target > args.max_clients:
                     break
-                elapsed, ok, _ = ask("join", target - live)
+                elapsed, ok, _, _ = ask("join", target - live)
                 live = target
                 rates, _ = ask("rates", 5.0)
                 rtf, peak = sampler.window()
@@ -270,8 +292,12 @@ def run(args: argparse.Namespace) -> None:
             )
         rows.append(("load average (1 min) at the end", f"{os.getloadavg()[0]:.1f}"))
     finally:
-        parent.send(("quit",))
-        proc.join(10)
+        if proc.is_alive():
+            parent.send(("quit",))
+            proc.join(10)
+        if proc.is_alive():
+            proc.terminate()
+            proc.join(10)
         demo.stop()
         server.stop()
     width = max(len(k) for k, _ in rows)
@@ -281,6 +307,7 @@ def run(args: argparse.Namespace) -> None:
 
 
 def main() -> None:
+    bench_support.require("tests.ws_client")  # the raw client and what it needs (websockets, msgspec, zstandard)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="short phases (about a minute in all)")
     parser.add_argument("--no-guard", action="store_true", help="measure viser without app.guard")
@@ -293,4 +320,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(bench_support.run(main))

@@ -1,11 +1,14 @@
-"""The gain map's budget (issue 10): ``fi-demo sweep`` end to end, a few times, and the median.
+"""The gain map's budget: ``fi-demo sweep`` end to end, a few times, and the median.
 
 Runs the command of the budget (a 12 x 12 sweep of the 10 s "line through singularity" on the UR5, pose task,
 printed progress included) as a separate process ``--repeat`` times, and prints one row per run (wall time,
 the machine's 1-minute load average before and after) and the median. The machine is shared: read the load.
 
-    python3 benchmarks/sweep_budget.py --repeat 5
-    python3 benchmarks/sweep_budget.py --repeat 3 --grid 6x6 --duration 2
+    python benchmarks/sweep_budget.py --repeat 5
+    python benchmarks/sweep_budget.py --repeat 3 --grid 6x6 --duration 2
+    python benchmarks/sweep_budget.py --quick      # one 3 x 3 sweep of 1 s (a smoke run)
+
+A sweep that fails or takes more than 10 minutes ends the run with one line (its exit code and last line).
 """
 
 from __future__ import annotations
@@ -17,11 +20,13 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
+from bench_support import REPO, BenchmarkError, run  # benchmarks/ is on sys.path when this script runs
+
 BUDGET = 30.0
-"""s: issue 10's limit for the default 12 x 12 sweep of the 10 s line."""
+"""s: the limit set for the default 12 x 12 sweep of the 10 s line (docs/sweep.md)."""
+TIMEOUT = 600.0
+"""s: a sweep that takes longer is stopped and reported."""
 
 
 def main() -> int:
@@ -29,8 +34,10 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--grid", default="12x12")
     parser.add_argument("--duration", default="10")
+    parser.add_argument("--quick", action="store_true", help="one 3 x 3 sweep of 1 s (a smoke run)")
     args = parser.parse_args()
-    env = dict(os.environ, PYTHONPATH=str(REPO))
+    if args.quick:
+        args.repeat, args.grid, args.duration = 1, "3x3", "1"
     cmd = [sys.executable, "-m", "app.cli", "sweep", "--robot", "ur5", "--scenario", "line through singularity"]
     cmd += ["--task", "pose", "--grid", args.grid, "--duration", args.duration]
     print(f"{'run':>3}  {'wall s':>7}  {'load before':>11}  {'load after':>10}")
@@ -39,7 +46,13 @@ def main() -> int:
         for i in range(max(1, args.repeat)):
             load0 = os.getloadavg()[0]
             start = time.perf_counter()
-            subprocess.run([*cmd, "--out", tmp], cwd=REPO, env=env, check=True, capture_output=True)
+            try:
+                done = subprocess.run([*cmd, "--out", tmp], cwd=REPO, capture_output=True, text=True, timeout=TIMEOUT)
+            except subprocess.TimeoutExpired:
+                raise BenchmarkError(f"fi-demo sweep took more than {TIMEOUT:g} s (stopped)") from None
+            if done.returncode != 0:
+                last = (done.stderr.strip() or done.stdout.strip() or "no output").splitlines()[-1]
+                raise BenchmarkError(f"fi-demo sweep exited with code {done.returncode}; its last line: {last}")
             walls.append(time.perf_counter() - start)
             print(f"{i + 1:>3}  {walls[-1]:7.1f}  {load0:11.2f}  {os.getloadavg()[0]:10.2f}", flush=True)
     median = statistics.median(walls)
@@ -49,4 +62,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run(main))

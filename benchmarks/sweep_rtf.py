@@ -1,4 +1,4 @@
-"""Real-time factor of the live simulation with and without a gain map running (issue 10), no browser.
+"""Real-time factor of the live simulation with and without a gain map running, no browser.
 
 Runs the demo's simulation thread (UR5, both ghosts, "line through singularity") in this process and
 alternates windows without a sweep and windows with a 12 x 12 sweep's worker running (a new one starts as
@@ -6,26 +6,27 @@ soon as one is done), measuring in each window the simulated seconds per wall se
 window and the median of each kind, with the load average (the machine is shared: compare the two kinds,
 measured in the same run).
 
-    python3 benchmarks/sweep_rtf.py [--windows 6] [--seconds 10]
+    python benchmarks/sweep_rtf.py [--windows 6] [--seconds 10]    # --quick: one window of each, 3 s
 """
 
 from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
+from bench_support import run  # benchmarks/ is on sys.path when this script runs (and puts the repository there)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--windows", type=int, default=6, help="windows of each kind, alternating")
     parser.add_argument("--seconds", type=float, default=10.0, help="wall seconds per window")
+    parser.add_argument("--quick", action="store_true", help="one window of each kind, 3 s each (a smoke run)")
     args = parser.parse_args()
+    if args.quick:
+        args.windows, args.seconds = 1, 3.0
 
     import robots
     from app.session import commands as cmd
@@ -68,4 +69,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run(main))

@@ -1,23 +1,28 @@
 """What loading a URDF costs at the edges of the loader's budget, and what refusing one costs.
 
 For each case, a fresh interpreter (so its peak RSS is the load's own) imports ``robots``, then calls
-``robots.load`` five times and prints the median time, the peak RSS growth over the import, and the outcome.
+``robots.load`` five times (once with ``--quick``) and prints the median time, the peak RSS growth over the
+import, and the outcome.
 The cases: a bundled arm, the largest accepted models (64-joint chain, 256 joints, a 4 MiB file, 17,000 XML
 elements) and files that are refused (23,000 joints in 4.4 MB, a 3,000-joint chain, a cycle).
 
-    PYTHONPATH=. python3 benchmarks/urdf_load_budget.py
+    python benchmarks/urdf_load_budget.py            # about 15 s
+    python benchmarks/urdf_load_budget.py --quick    # one load per case (a smoke run)
 
-Writes only into a temporary directory; takes about 15 s.
+Writes only into a temporary directory. A measuring interpreter that fails or takes more than 120 s is
+reported in its row; the other rows still run.
 """
 
 from __future__ import annotations
 
+import argparse
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
+from bench_support import REPO, run  # benchmarks/ is on sys.path when this script runs
+
 LIMIT = '<limit lower="-1" upper="1" effort="1" velocity="1"/>'
 
 MEASURE = r"""
@@ -25,7 +30,7 @@ import resource, statistics, sys, time
 import robots
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 times, outcome = [], ""
-for _ in range(5):
+for _ in range(int(sys.argv[2])):
     start = time.perf_counter()
     try:
         model = robots.load(sys.argv[1])
@@ -72,6 +77,9 @@ def cases() -> dict[str, str]:
 
 
 def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="one load per case (a smoke run)")
+    repeats = "1" if parser.parse_args().quick else "5"
     rows = [("panda (bundled)", "panda")]
     with tempfile.TemporaryDirectory() as tmp:
         for name, text in cases().items():
@@ -81,11 +89,20 @@ def main() -> int:
         print(f"{'case':<28} {'size':>9} {'median ms':>10} {'peak RSS +MB':>13}  outcome")
         for name, target in rows:
             size = Path(target).stat().st_size if target.endswith(".urdf") else 0
-            result = subprocess.run(
-                [sys.executable, "-c", MEASURE, target], cwd=REPO, capture_output=True, text=True, timeout=120
-            )
+            try:
+                result = subprocess.run(
+                    [sys.executable, "-c", MEASURE, target, repeats],
+                    cwd=REPO,
+                    capture_output=True,
+                    text=True,
+                    timeout=120,
+                )
+            except subprocess.TimeoutExpired:
+                print(f"{name:<28} failed: took more than 120 s (stopped)")
+                continue
             if result.returncode != 0:
-                print(f"{name:<28} failed: {result.stderr.strip().splitlines()[-1]}")
+                last = (result.stderr.strip() or "no output").splitlines()[-1]
+                print(f"{name:<28} failed: exit code {result.returncode}: {last}")
                 continue
             ms, rss, outcome = result.stdout.strip().split("\t")
             print(f"{name:<28} {size / 1e3:>7.0f}kB {ms:>10} {rss:>13}  {outcome}")
@@ -93,4 +110,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run(main))

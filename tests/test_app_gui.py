@@ -99,7 +99,7 @@ def test_method_dropdown(demo):
         assert sim(demo).params.method == method
         if method == "fi":
             assert sim(demo).params.law == law
-        assert frame.arms["main"].label in label or label.startswith(frame.arms["main"].label)
+        assert frame.arms["main"].label == label  # the main arm is labelled as the dropdown names it
 
 
 def test_task_dropdown_hides_the_rotation_rings_in_position_mode(demo):

@@ -13,11 +13,11 @@ from conftest import wait_for
 
 import fi_core as fc
 from app import trajectories
+from app.defaults import DEFAULT_SPEED_LIMIT
 from app.paper import cases
 from app.session import commands as cmd
 from app.session.arms import method_label
 from app.session.runner import Runner
-from app.defaults import DEFAULT_SPEED_LIMIT
 
 ARMS = ("main", "dls", "pinv")
 """The arms running by default: the FI main arm and the DLS and pinv ghosts (no FI ghost of an FI arm)."""
@@ -297,7 +297,8 @@ def test_gamma_at_the_cores_maximum_is_refused_with_a_message_and_reset_recovers
         frame = runner.advance(1500)
     assert finite_frame(frame)
     assert frame.error is not None and not frame.playing
-    assert "non-finite" in frame.error or "lower Gamma" in frame.error
+    # fi_core refuses the very first step (the stiffness is checked before anything is integrated).
+    assert frame.t == 0.0 and "gamma dt ||K||_F^2 <= 1e+20" in frame.error and "lower Gamma" in frame.error
     runner.submit(cmd.UpdateObstacle(enabled=False))
     runner.submit(cmd.UpdateParams.of(gamma=1e4))
     runner.submit(cmd.Reset())

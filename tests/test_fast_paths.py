@@ -486,7 +486,7 @@ def test_check_q_fast_path_still_refuses_what_the_full_check_refuses():
     for bad in (np.r_[Q0[:5], np.nan], np.r_[Q0[:5], -np.inf], np.stack((Q0, np.r_[np.inf, Q0[1:]]))):
         with pytest.raises(fc.InvalidParameterError, match=r"invalid q=.*expected finite values"):
             chain.check_q(bad)
-    with pytest.raises(fc.ShapeError, match=r"q"):
+    with pytest.raises(fc.ShapeError, match=r"invalid shape of q: got \(5,\), expected \(\.\.\., 6\)"):
         chain.check_q(Q0[:5])
 
 

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import textwrap
 
+import numpy as np
 import pytest
 
 import fi_core as fc
@@ -58,11 +59,23 @@ def test_singular_presets_of_the_first_lesson_are_singular_for_its_task(lessons)
 
 
 def test_every_gain_in_the_lessons_is_accepted_by_the_simulation(lessons):
+    # Every gain goes where the lesson player sends it: "speed" to the trajectory, "alpha_f" to the obstacle,
+    # the rest to SimulationParams; one that goes nowhere is an error, not skipped.
+    fields = fc.SimulationParams.__dataclass_fields__
+    checked = set()
     for lesson in lessons:
         for step in lesson.steps:
-            gains = {k: v for k, v in step.scene.gains.items() if k in fc.SimulationParams.__dataclass_fields__}
+            gains = dict(step.scene.gains)
+            speed, alpha_f = gains.pop("speed", None), gains.pop("alpha_f", None)
+            assert set(gains) <= set(fields), (step.title, sorted(set(gains) - set(fields)))
             task = {} if step.scene.task is None else {"task": step.scene.task}
             fc.SimulationParams(**task, **gains)  # raises on a value the simulation refuses
+            if alpha_f is not None:
+                fc.Obstacle(np.zeros(3), alpha=alpha_f)  # raises on a value the obstacle refuses
+            if speed is not None:
+                trajectories.Retimed(fc.StaticPose(np.zeros(3)), speed=speed)  # raises on a refused speed
+            checked |= set(step.scene.gains)
+    assert {"gamma", "speed"} <= checked  # the lessons do tune gains of both destinations
 
 
 def test_the_default_ghosts_never_duplicate_the_main_method(lessons):

@@ -483,7 +483,7 @@ def test_chain_without_actuated_joint_raises(tmp_path):
 
 def test_bad_configurations_raise_fi_errors():
     m = robots.load("planar_3r")
-    with pytest.raises(fc.ShapeError, match=r"q"):
+    with pytest.raises(fc.ShapeError, match=r"invalid shape of q: got \(4,\), expected \(\.\.\., 3\)"):
         m.fk(np.zeros(4))
     with pytest.raises(fc.InvalidParameterError, match=r"finite"):
         m.jacobian([0.0, np.nan, 0.0])

@@ -1,7 +1,8 @@
 """The ``fi-demo`` command line.
 
 ``fi-demo [--robot NAME | --urdf PATH [--ee LINK]] [--host H] [--port P] [--allow-origin O]`` starts the demo,
-``fi-demo robots`` lists the bundled robots and ``fi-demo reproduce CASE`` regenerates the paper's figures.
+``fi-demo robots`` lists the bundled robots, ``fi-demo reproduce CASE`` regenerates the paper's figures and
+``fi-demo sweep [...]`` sweeps a scenario over a grid of two gains (``app.sweep.cli``, its own ``--help``).
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ send nothing but commands), and runs a render thread that shows the latest frame
 the panel and plots at ``PANEL_HZ``. Browsers can connect and leave at any
 time: they all see the one shared scene.
 
-While no browser is connected the demo idles (issue 12, item 8): the runner steps nothing and the render
+While no browser is connected the demo idles: the runner steps nothing and the render
 thread draws nothing (each wakes up twice a second), whatever plays; the session clock stands still, so a
 browser that connects sees the run resume where it stopped (time never jumps). ``pause_unwatched=False``
 keeps it running (tests of the threads).
@@ -95,7 +95,7 @@ class Demo:
         self.gui = Panel(server, runner.submit, self.scene, frame)
         if guard is not None:
             # A robot switch loads a URDF and its meshes; an export writes the whole run: a client flooding
-            # either would slow everyone (issue 13, item 5). A person never clicks these faster.
+            # either would slow everyone. A person never clicks these faster.
             guard.rate_limit(self.gui.gui_robot, per_second=ROBOT_SWITCHES_PER_S, burst=3)
             guard.rate_limit(self.gui.gui_export, per_second=EXPORTS_PER_S, burst=2)
         self._stop = threading.Event()

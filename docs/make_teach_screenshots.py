@@ -1,4 +1,4 @@
-"""Regenerate ``docs/figures/app_filter_view.png`` and ``docs/figures/app_gain_map.png`` (issue 10).
+"""Regenerate ``docs/figures/app_filter_view.png`` and ``docs/figures/app_gain_map.png``.
 
     python3 docs/make_teach_screenshots.py [--out-dir docs/figures]
 

@@ -1,6 +1,8 @@
-"""Screenshots of issue 12's items 1-3 and 6 (docs/figures/ux_*.png), at 1280 x 720 in headless Chromium.
+"""Screenshots of the control panel (docs/figures/ux_*.png), at 1280 x 720 in headless Chromium: a typed Γ (1),
+pinv as the main method with its ghosts (2) and the controls that do not apply greyed out (3), the page as it
+opens (6).
 
-    PYTHONPATH=. python3 docs/make_ux_screenshots.py --tag after [--out docs/figures]
+    python docs/make_ux_screenshots.py --tag after [--out docs/figures]
 
 Starts the demo in-process on the UR5, drives it through the runner (main method pinv, a Γ typed in, ...)
 and saves one small PNG (palette, < 200 kB) per item: ``ux_<item>_<tag>.png``. Run from an older checkout

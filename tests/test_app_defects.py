@@ -1,6 +1,6 @@
-"""Regression tests of issue 8's defects 1-9 and of the session items of issues 11 and 13, on a headless server.
+"""Regression tests of defects the demo once had, on a headless server.
 
-Each test names the defect it covers; each failed on the first landing (``main`` before the redesign).
+Each test names the defect it covers and failed on the code that had it.
 """
 
 from __future__ import annotations
@@ -274,7 +274,7 @@ def test_defect9_position_only_hides_the_orientation_plot_and_units_follow_the_t
     assert "[m²]" in demo.gui.plots.handles["manipulability"].title
 
 
-# ------------------------------------------------------------------ issue 11.1: the Robot dropdown
+# ------------------------------------------------------------------ the Robot dropdown
 @pytest.mark.parametrize("value", ["/etc/passwd", "../robots/models/ur5.urdf", "UR5", ""])
 def test_robot_values_that_are_not_options_are_refused_and_nothing_is_read(ur5, value):
     loads = []
@@ -285,7 +285,7 @@ def test_robot_values_that_are_not_options_are_refused_and_nothing_is_read(ur5, 
     assert frame.notice.startswith("rejected") and "'panda'" in frame.notice
 
 
-# ------------------------------------------------------------------ issues 11.4, 11.7, 13.5: loading
+# ------------------------------------------------------------------ loading
 def test_loading_runs_beside_stepping_and_switches_are_coalesced(ur5, planar):
     import threading
 
@@ -328,7 +328,7 @@ def test_a_failing_load_gives_one_notice_and_keeps_the_running_robot(ur5):
     assert "could not load robot 'panda'" in frame.notice and "KeyError" in frame.notice
 
 
-# ------------------------------------------------------------------ issue 13.3: widgets show what is in force
+# ------------------------------------------------------------------ widgets show what is in force
 @pytest.mark.parametrize("value", [float("nan"), -1.0, 1e300])
 def test_a_rejected_typed_value_snaps_back_to_the_value_in_force_without_a_command(demo, value):
     demo.gui.gui_lambda_p.value = value
@@ -340,7 +340,7 @@ def test_a_rejected_typed_value_snaps_back_to_the_value_in_force_without_a_comma
     assert submitted == []
 
 
-# ------------------------------------------------------------------ issue 13.2: a render error is reported once
+# ------------------------------------------------------------------ a render error is reported once
 def test_a_failing_frame_is_reported_once_and_the_view_recovers(demo, monkeypatch, caplog):
     calls = []
 

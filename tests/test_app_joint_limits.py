@@ -1,4 +1,4 @@
-"""The demo's joint-limit mode (issue 12, item 9): the command, its validation, the frame's margins, the
+"""The demo's joint-limit mode: the command, its validation, the frame's margins, the
 cases (always without limits), a robot switch, and the Joint limits folder and chart on a headless server."""
 
 from __future__ import annotations

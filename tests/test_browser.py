@@ -1,9 +1,9 @@
 """End to end in a real browser: Debian's Chromium, headless, driven by Playwright.
 
 The page loads, the robot is drawn in the 3D view, the Γ slider and the value box beside it (typed "1e5")
-change Γ in the simulation (issue 12, item 1), choosing pinv as the main method shows the FI and DLS ghosts
-and no second pinv (item 2), one click on "Download CSV" downloads a plain CSV (item 5), the status line
-stays in view at 1280 x 720 whatever the controls are scrolled to (item 6), and screenshots are saved
+change Γ in the simulation, choosing pinv as the main method shows the FI and DLS ghosts
+and no second pinv, one click on "Download CSV" downloads a plain CSV, the status line
+stays in view at 1280 x 720 whatever the controls are scrolled to, and screenshots are saved
 under the test's output folder (and ``test-output/``).
 Chromium is required (CI installs it): a missing browser fails the test, it is never skipped.
 
@@ -185,7 +185,7 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             assert wait_until(lambda: len(demo.server.get_clients()) == 1, 20)
             assert demo.runner.frame.t > t_before and demo.runner.frame.playing
             assert demo.runner.frame.params.gamma == pytest.approx(1e10)
-            page.close()  # nobody watching: the demo idles (item 8)
+            page.close()  # nobody watching: the demo idles
             assert wait_until(lambda: not demo.watched, 20)
         finally:
             browser.close()

@@ -1,4 +1,4 @@
-"""The teaching and tuning tools in a real browser (issue 10): Debian's headless Chromium, driven by Playwright.
+"""The teaching and tuning tools in a real browser: Debian's headless Chromium, driven by Playwright.
 
 The filter view opens from its checkbox and its numbers appear in the page; a small gain map (3 x 3 cells over
 0.5 s) runs from the Gain map folder and its heat maps appear as an image. Every condition is polled with a

@@ -147,6 +147,8 @@ def test_help_documents_the_limits_and_allow_origin(capsys):
     text = " ".join(capsys.readouterr().out.split())
     assert "--allow-origin ORIGIN" in text and "http://192.168.1.5:8080" in text and "repeatable" in text
     assert "4 MiB, 256 joints, 64 on the chain" in text and "0-65535" in text
+    for command in ("'fi-demo robots'", "'fi-demo reproduce CASE'", "'fi-demo sweep'"):  # every sub-command
+        assert command in text, command
 
 
 def test_allowed_origins_are_normalised_and_passed_to_the_server(monkeypatch):

@@ -45,3 +45,14 @@ def test_no_class_over_300_lines():
 
 def test_no_function_over_100_lines():
     assert _over((ast.FunctionDef, ast.AsyncFunctionDef), MAX_FUNCTION_LINES) == []
+
+
+def test_the_package_maps_name_every_module():
+    # A newcomer finds a module from its package's map: app/session/__init__.py and app/view/__init__.py.
+    missing = {}
+    for package in ("app/session", "app/view"):
+        doc = ast.get_docstring(ast.parse((ROOT / package / "__init__.py").read_text())) or ""
+        dotted = package.replace("/", ".")
+        names = sorted(p.stem for p in (ROOT / package).glob("*.py") if p.stem != "__init__")
+        missing[package] = [n for n in names if f"~{dotted}.{n}`" not in doc]
+    assert missing == {"app/session": [], "app/view": []}

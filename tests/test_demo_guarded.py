@@ -1,5 +1,5 @@
 """The demo as ``fi-demo`` starts it is guarded: a foreign page cannot drive it, a browser cannot make it
-read a path, and one client cannot flood it with robot switches (issues 11 and 13, end to end)."""
+read a path, and one client cannot flood it with robot switches (end to end)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The filter view's numbers against fi_core's own estimator and control laws (issue 10, part 1)."""
+"""The filter view's numbers against fi_core's own estimator and control laws."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Joint limits as an augmented objective (eqs. 23-25) and the velocity clamp (issue 12, item 9)."""
+"""Joint limits as an augmented objective (eqs. 23-25) and the velocity clamp."""
 
 from __future__ import annotations
 

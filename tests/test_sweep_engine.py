@@ -1,4 +1,4 @@
-"""The gain-map engine (issue 10 part 2): every cell equals a single-robot Simulation; divergence; score; grid."""
+"""The gain-map engine: every cell equals a single-robot Simulation; divergence; score; grid."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The filter view (issue 10, part 1): computed in the session at <= 10 Hz while open, carried in the frame,
+"""The filter view: computed in the session at <= 10 Hz while open, carried in the frame,
 shown in the panel and as an arrow in the 3D view, never NaN, nothing computed while closed."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Lessons in the running demo (issue 10, part 3): every step of every bundled lesson, set up headless through
+"""Lessons in the running demo: every step of every bundled lesson, set up headless through
 the runner's synchronous API, sets the scene its data file asks for; Next / Back and the panel follow."""
 
 from __future__ import annotations

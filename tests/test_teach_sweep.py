@@ -1,4 +1,4 @@
-"""The gain map from the live session (issue 10, part 2): the scenario is what the session runs, the sweep
+"""The gain map from the live session: the scenario is what the session runs, the sweep
 runs in a worker process with progress and cancel through the session's commands, one at a time, and
 applying a cell sets its gains in force. Every wait polls with a deadline."""
 

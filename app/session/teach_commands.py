@@ -1,4 +1,4 @@
-"""Commands of the teaching and tuning tools (issue 10): the filter view, the plots shown, the gain map, lessons.
+"""Commands of the teaching and tuning tools: the filter view, the plots shown, the gain map, lessons.
 
 Like :mod:`app.session.commands`, each is a frozen value (plain numbers, strings, tuples; SI units) that the
 runner applies between two steps (:mod:`app.session.teach_dispatch` says what each does), and applying one

@@ -1,4 +1,4 @@
-"""The session's teaching and tuning state (issue 10), in one place: the filter view, the plots shown, the
+"""The session's teaching and tuning state, in one place: the filter view, the plots shown, the
 gain map and the lesson shown.
 
 :class:`Teaching` is held by the :class:`app.session.session.Session` (``session.teaching``), changed only by

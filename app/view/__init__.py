@@ -4,10 +4,29 @@ Why this layout: the view is thin on purpose. It reads nothing but the immutable
 :class:`app.session.frame.Frame` the runner publishes, and writes nothing but commands, so it cannot
 meet half-switched state and every behaviour worth testing lives in :mod:`app.session`.
 
-* :mod:`~app.view.handlers`: value -> command, one named function per control (no viser);
+Value -> command (no viser):
+
+* :mod:`~app.view.handlers`: one named function per control; :mod:`~app.view.teach_handlers` the same
+  for the teaching panels;
+* :mod:`~app.view.applicability`: which controls do nothing for the current method, ghosts and task, and why.
+
+Widgets:
+
 * :mod:`~app.view.bindings`: widgets bound to handlers; values in force shown without echo;
 * :mod:`~app.view.panel`: the control panel's folders and its refresh; :mod:`~app.view.status` its texts;
-* :mod:`~app.view.plots`: the live charts (units, ticks that show magnitudes);
-* :mod:`~app.view.scene`, :mod:`~app.view.robot_view`, :mod:`~app.view.camera`: the 3D scene, the
-  robots' meshes (ghosts fading in as they part), the camera framing.
+* :mod:`~app.view.solver_folder`: the Solver folder; :mod:`~app.view.log_control`: a log slider with a
+  value box (Γ, w0, α_f);
+* :mod:`~app.view.joint_limit_controls`: the Joint limits folder and its margin chart;
+* :mod:`~app.view.exporter`: the Export button (one CSV download);
+* :mod:`~app.view.teach_panel`: the teaching panels together: :mod:`~app.view.filter_panel` (the filter
+  view), :mod:`~app.view.sweep_panel` (the gain map), :mod:`~app.view.lesson_panel` (the lessons);
+* :mod:`~app.view.plots`: the live charts (units, ticks that show magnitudes), drawn with
+  :mod:`~app.view.uplot_chart`.
+
+The 3D scene:
+
+* :mod:`~app.view.scene`, :mod:`~app.view.robot_view`, :mod:`~app.view.camera`: the scene and its gizmos,
+  the robots' meshes (ghosts fading in as they part), the camera framing.
+
+``tests/test_code_shape.py`` checks that this list names every module.
 """

@@ -1,6 +1,6 @@
 """Which controls do nothing for the frame's method, ghosts and task, and why (no viser).
 
-The panel greys those out and puts the reason in their tooltip (issue 12, item 3):
+The panel greys those out and puts the reason in their tooltip:
 
 * Γ, "Modified law" and "Reset Θ" act on the FI only: greyed while neither the main arm nor a ghost shown
   runs the FI (e.g. pinv main with the FI ghost off);

@@ -84,14 +84,14 @@ class Panel:
             self.gui_status = gui.add_markdown("starting...")
         self.panel_plots = gui.add_panel()
         self.tab_plots = self.panel_plots.add_tab("Plots: last 10 s", viser.Icon.CHART_LINE)
-        self.teach = TeachPanels(server, self.bindings, self.tab_plots, frame)  # issue 10: above the plots
+        self.teach = TeachPanels(server, self.bindings, self.tab_plots, frame)  # above the plots
         self.plots = Plots(gui, self.tab_plots)
         self.panel_plots.dock_left()
         self.panel_plots.set_width(PLOTS_WIDTH)
         self.joint_limit_controls = JointLimitControls(self, frame)  # its folder, and its chart under the plots
         gui.main_panel.dock_right()  # the 3D view in between, only the status line floating over its bottom
         self.panel_status.float(x=8, y=-8, width=STATUS_SIZE[0], height=STATUS_SIZE[1])
-        self.teach.add_folders(frame)  # issue 10: Lessons, Gain map
+        self.teach.add_folders(frame)  # Lessons, Gain map
         with gui.add_folder("Export", expand_by_default=False):
             gui.add_markdown(
                 "One click downloads the last run (up to 2 min at 100 Hz, every arm) as a plain CSV: one header "

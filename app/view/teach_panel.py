@@ -1,4 +1,4 @@
-"""The teaching and tuning panels of issue 10, built and refreshed together: the filter view (in the plots
+"""The teaching and tuning panels, built and refreshed together: the filter view (in the plots
 panel, above the charts), the Lessons and the Gain map folders (in the controls)."""
 
 from __future__ import annotations

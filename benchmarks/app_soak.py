@@ -126,8 +126,9 @@ def main(argv: list[str] | None = None) -> int:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
             page = browser.new_page(viewport={"width": 1280, "height": 800})
+            page.set_default_timeout(120_000)  # ms, every action: a loaded machine renders slowly
             page.goto(url)
-            page.get_by_text("Filtered Inverse kinematics").first.wait_for(timeout=60_000)
+            page.get_by_text("Filtered Inverse kinematics").first.wait_for(timeout=120_000)
             time.sleep(5.0)  # let the page settle (meshes, first plots)
             sweeps = [0]
             if args.sweep:
@@ -162,9 +163,10 @@ def main(argv: list[str] | None = None) -> int:
                 print(
                     f"{wall1 - t0:7.0f} {shown:6.2f} {cpu:7.1f} {rss:8.1f} {step:>8} {chrome:14.0f}{mark}", flush=True
                 )
-            shot = REPO / "test-output" / f"soak_{args.robot}.png"
-            shot.parent.mkdir(exist_ok=True)
-            page.screenshot(path=str(shot))
+            if not args.quick:  # a smoke run leaves nothing behind
+                shot = REPO / "test-output" / f"soak_{args.robot}.png"
+                shot.parent.mkdir(exist_ok=True)
+                page.screenshot(path=str(shot))
             browser.close()
     finally:
         server.stop()

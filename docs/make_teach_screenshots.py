@@ -16,14 +16,10 @@ Each PNG is re-encoded with a 128-colour palette to stay under 200 kB.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-from tests.browser_flags import CHROMIUM, CHROMIUM_ARGS  # noqa: E402  (one list for every script)
+from screenshot_page import REPO, demo_page  # docs/ is on sys.path when this script runs
 
 
 def save_small(png: bytes, path: Path) -> None:
@@ -70,57 +66,38 @@ def main() -> int:
     args = parser.parse_args()
     out = Path(args.out_dir)
 
-    from playwright.sync_api import TimeoutError as PlaywrightTimeout
-    from playwright.sync_api import sync_playwright
-
-    from app import server
     from app.session import teach_commands as tc
     from app.session.commands import SetPlaying
 
-    srv, demo = server.start(server.build_parser().parse_args(["--port", "0"]))
-    runner = demo.runner
-    try:
-        with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-            page = browser.new_page(viewport={"width": 1280, "height": 720})
-            page.goto(f"http://127.0.0.1:{srv.get_port()}")
-            page.get_by_text("FI composite (eq. 18)").first.wait_for(timeout=60_000)
-            try:  # the software-WebGL notice covers the bottom of the controls
-                page.get_by_text("Software WebGL rendering detected").first.wait_for(timeout=10_000)
-                page.locator(".mantine-Notification-closeButton").first.click(force=True, timeout=10_000)
-            except PlaywrightTimeout:
-                print("could not close the browser's notice; going on")
+    with demo_page() as (demo, page):
+        runner = demo.runner
 
-            runner.submit(tc.SelectLesson("filtering", 0))
-            runner.submit(tc.SetUpLessonStep())
+        runner.submit(tc.SelectLesson("filtering", 0))
+        runner.submit(tc.SetUpLessonStep())
 
-            def filtered() -> bool:
-                f = runner.frame.filter
-                return f is not None and runner.frame.t > 1.0 and f.fi_fraction[f.weakest] <= 0.1
+        def filtered() -> bool:
+            f = runner.frame.filter
+            return f is not None and runner.frame.t > 1.0 and f.fi_fraction[f.weakest] <= 0.1
 
-            wait(filtered, 120, "the weakest direction to be filtered out")
-            runner.submit(SetPlaying(False))
-            page.get_by_text("the FI is not inverting it").first.wait_for(timeout=20_000)
-            look_across_the_arrow(demo)
-            time.sleep(1.0)  # the paused frame's plots and arrow reach the page
-            save_small(page.screenshot(), out / "app_filter_view.png")
+        wait(filtered, 120, "the weakest direction to be filtered out")
+        runner.submit(SetPlaying(False))
+        page.get_by_text("the FI is not inverting it").first.wait_for(timeout=20_000)
+        look_across_the_arrow(demo)
+        time.sleep(1.0)  # the paused frame's plots and arrow reach the page
+        save_small(page.screenshot(), out / "app_filter_view.png")
 
-            if args.only_filter_view:
-                return 0
-            runner.submit(SetPlaying(True))
-            page.get_by_text("Gain map", exact=True).first.click()
-            page.get_by_role("button", name="Sweep", exact=True).click()
-            page.get_by_text("Done:").first.wait_for(timeout=300_000)
-            image = page.locator("img[src^='blob:']").first
-            image.wait_for(timeout=30_000)
-            image.scroll_into_view_if_needed()
-            time.sleep(1.0)
-            save_small(page.screenshot(), out / "app_gain_map.png")
-            print(runner.frame.sweep.message)
-            browser.close()
-    finally:
-        demo.stop()
-        srv.stop()
+        if args.only_filter_view:
+            return 0
+        runner.submit(SetPlaying(True))
+        page.get_by_text("Gain map", exact=True).first.click()
+        page.get_by_role("button", name="Sweep", exact=True).click()
+        page.get_by_text("Done:").first.wait_for(timeout=300_000)
+        image = page.locator("img[src^='blob:']").first
+        image.wait_for(timeout=30_000)
+        image.scroll_into_view_if_needed()
+        time.sleep(1.0)
+        save_small(page.screenshot(), out / "app_gain_map.png")
+        print(runner.frame.sweep.message)
     return 0
 
 

@@ -13,14 +13,10 @@ from __future__ import annotations
 
 import argparse
 import io
-import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-from tests.browser_flags import CHROMIUM, CHROMIUM_ARGS  # noqa: E402  (one list for every script)
+from screenshot_page import REPO, demo_page  # docs/ is on sys.path when this script runs
 
 
 def _save(page, path: Path) -> None:
@@ -52,52 +48,34 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
-    from playwright.sync_api import sync_playwright
-
-    from app import server
     from app.session import commands as cmd
 
-    srv, demo = server.start(server.build_parser().parse_args(["--port", "0"]))
-    try:
-        with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-            page = browser.new_page(viewport={"width": 1280, "height": 720})
-            page.goto(f"http://127.0.0.1:{srv.get_port()}")
-            page.get_by_text("FI composite (eq. 18)").first.wait_for(timeout=60_000)
-            try:
-                page.get_by_text("Software WebGL rendering detected").first.wait_for(timeout=10_000)
-                page.locator(".mantine-Notification-closeButton").first.click()
-            except Exception:  # no notice this time
-                pass
-            run = demo.runner.submit
-            # 6: the page as it opens (status line, plots, intro), after a drag through the shoulder.
-            run(cmd.SetTargetSource("line through singularity"))
-            _settle(demo, 6.0)
-            _save(page, out / f"ux_6_{args.tag}.png")
-            # 1: Γ = 1e5 typed; the Solver folder in view.
-            run(cmd.UpdateParams.of(gamma=1e5))
-            _settle(demo, 1.5)
-            _show(page, "Solver")
-            _settle(demo, 1.0)
-            _save(page, out / f"ux_1_{args.tag}.png")
-            # 2 and 3: pinv as the main method (the comparison, the controls that do not apply).
-            run(cmd.UpdateParams.of(method="pinv", law="composite"))
-            _settle(demo, 4.0)
-            _show(page, "Solver")
-            _settle(demo, 1.0)
-            _save(page, out / f"ux_2_{args.tag}.png")
-            # 3: no FI and no DLS arm left (ghosts off), position only: what does not apply is greyed out.
-            run(cmd.SetGhost("fi", False))  # refused (with a notice) by builds without an FI ghost
-            run(cmd.SetGhost("dls", False))
-            run(cmd.UpdateParams.of(task="position"))
-            _settle(demo, 1.5)
-            _show(page, "Solver")
-            _settle(demo, 1.0)
-            _save(page, out / f"ux_3_{args.tag}.png")
-            browser.close()
-    finally:
-        demo.stop()
-        srv.stop()
+    with demo_page() as (demo, page):
+        run = demo.runner.submit
+        # 6: the page as it opens (status line, plots, intro), after a drag through the shoulder.
+        run(cmd.SetTargetSource("line through singularity"))
+        _settle(demo, 6.0)
+        _save(page, out / f"ux_6_{args.tag}.png")
+        # 1: Γ = 1e5 typed; the Solver folder in view.
+        run(cmd.UpdateParams.of(gamma=1e5))
+        _settle(demo, 1.5)
+        _show(page, "Solver")
+        _settle(demo, 1.0)
+        _save(page, out / f"ux_1_{args.tag}.png")
+        # 2 and 3: pinv as the main method (the comparison, the controls that do not apply).
+        run(cmd.UpdateParams.of(method="pinv", law="composite"))
+        _settle(demo, 4.0)
+        _show(page, "Solver")
+        _settle(demo, 1.0)
+        _save(page, out / f"ux_2_{args.tag}.png")
+        # 3: no FI and no DLS arm left (ghosts off), position only: what does not apply is greyed out.
+        run(cmd.SetGhost("fi", False))  # refused (with a notice) by builds without an FI ghost
+        run(cmd.SetGhost("dls", False))
+        run(cmd.UpdateParams.of(task="position"))
+        _settle(demo, 1.5)
+        _show(page, "Solver")
+        _settle(demo, 1.0)
+        _save(page, out / f"ux_3_{args.tag}.png")
     return 0
 
 

@@ -92,3 +92,28 @@ def origin(text: str) -> str:
     except ValueError:
         pass
     return f"{parts.scheme}://{name}" + (f":{port_number}" if port_number is not None else "")
+
+
+def workers(text: str) -> int:
+    """``--workers``: local Dask worker processes for the gain map, 1..``app.sweep.cluster.MAX_WORKERS``."""
+    from app.sweep import cluster
+
+    if not text.strip().isdigit() or len(text.strip()) > 4 or not 1 <= int(text) <= cluster.MAX_WORKERS:
+        raise argparse.ArgumentTypeError(
+            f"invalid workers {text[:20]!r}: expected an integer from 1 to {cluster.MAX_WORKERS}"
+        )
+    return int(text)
+
+
+def scheduler(text: str) -> str:
+    """``--scheduler``: a Dask scheduler address such as ``tcp://10.0.0.5:8786``."""
+    from app.sweep import cluster
+    from fi_core import FiError
+
+    try:
+        return cluster.check_scheduler(text.strip())
+    except FiError:
+        shown = text if len(text) <= 60 else text[:57] + "..."
+        raise argparse.ArgumentTypeError(
+            f"invalid scheduler {shown!r}: expected an address such as tcp://HOST:8786 (tcp, tls, ws or wss)"
+        ) from None

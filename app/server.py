@@ -93,6 +93,21 @@ def build_parser() -> argparse.ArgumentParser:
         + ", ".join(repr(t) for t in targets.TRAJECTORIES)
         + " or one of the paper's cases (case1 .. case4)",
     )
+    cluster = parser.add_mutually_exclusive_group()
+    cluster.add_argument(
+        "--workers",
+        type=cli_args.workers,
+        default=None,
+        metavar="N",
+        help="run the Gain map's tiles on a local Dask cluster of N processes (needs the [cluster] extra)",
+    )
+    cluster.add_argument(
+        "--scheduler",
+        type=cli_args.scheduler,
+        default=None,
+        metavar="ADDRESS",
+        help="run the Gain map's tiles on the Dask cluster at ADDRESS, e.g. tcp://10.0.0.5:8786 ([cluster] extra)",
+    )
     parser.add_argument(
         "--ghosts",
         default="fi,dls,pinv",
@@ -181,7 +196,7 @@ def start(args: argparse.Namespace, *, guarded: bool = True) -> tuple[Any, Any]:
     except (OSError, ValueError) as exc:  # e.g. an unreadable or malformed file
         raise DemoError(f"cannot load {source[0]!r}: {exc}") from None
     ghosts = parse_ghosts(args.ghosts)
-    runner = Runner(model, ghosts=ghosts, model_source=source)
+    runner = Runner(model, ghosts=ghosts, model_source=source, sweep_cluster=sweep_cluster(args))
     if args.scenario is not None:
         if args.scenario not in runner.target_sources:
             raise DemoError(
@@ -198,6 +213,24 @@ def start(args: argparse.Namespace, *, guarded: bool = True) -> tuple[Any, Any]:
     demo = Demo(server, runner, choices, guard=guard)
     demo.start()
     return server, demo
+
+
+def sweep_cluster(args: argparse.Namespace):
+    """The gain map's ``app.sweep.cluster.ClusterSpec`` from ``--workers``/``--scheduler``, or None.
+
+    Raises:
+        DemoError: one was given and Dask is not installed.
+    """
+    workers, scheduler = getattr(args, "workers", None), getattr(args, "scheduler", None)
+    if workers is None and scheduler is None:
+        return None
+    from app.sweep import cluster  # imports no Dask itself
+
+    try:
+        cluster.require_dask()
+    except cluster.ClusterError as exc:
+        raise DemoError(f"{'--workers' if workers is not None else '--scheduler'}: {exc}") from None
+    return cluster.ClusterSpec(workers=workers, scheduler=scheduler)
 
 
 def model_source(args: argparse.Namespace) -> tuple[str, str | None]:

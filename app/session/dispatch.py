@@ -286,6 +286,8 @@ def set_idle(s: Session, c: cmd.SetIdle) -> None:
     if not isinstance(c.idle, (bool, np.bool_)):
         raise fc.InvalidParameterError("idle", c.idle, "True or False")
     s.idle = bool(c.idle)
+    if s.idle:  # every browser has left: nobody will read the gain map, stop its work
+        s.teaching.sweeps.cancel()
 
 
 def set_time_scale(s: Session, c: cmd.SetTimeScale) -> None:

@@ -66,6 +66,8 @@ class Runner:
         model_source: ``(name or URDF path, ee_link)`` the model was loaded from (default its name).
         robot_choices: Robot dropdown label -> source (default: bundled robots, plus ``model_source``).
         clock: The wall clock (seconds); tests inject a fake one.
+        sweep_cluster: Where the gain map runs its tiles (``app.sweep.cluster.ClusterSpec``; None: in its
+            worker process).
     """
 
     def __init__(
@@ -83,6 +85,7 @@ class Runner:
         model_source: tuple[str, str | None] | None = None,
         robot_choices: Mapping[str, tuple[str, str | None]] | None = None,
         clock: Clock = time.perf_counter,
+        sweep_cluster: Any = None,
     ) -> None:
         source = model_source or (model.name, None)
         self._clock = clock
@@ -106,6 +109,7 @@ class Runner:
             request_load=self._loader.request,
             history_seconds=history_seconds,
             record_period=float(dt) * max(1, int(record_every)),
+            sweep_cluster=sweep_cluster,
         )
         self.dt = self._session.dt
         self._batch_period = float(batch_period)

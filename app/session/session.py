@@ -58,6 +58,7 @@ class Session:
             delivers its result as an ``app.session.loader.Loaded`` (the runner wires its loader here).
         history_seconds: Seconds of history kept.
         record_period: Simulated seconds between two history rows.
+        sweep_cluster: Where the gain map runs its tiles (``app.sweep.cluster.ClusterSpec``, or None).
     """
 
     def __init__(
@@ -73,6 +74,7 @@ class Session:
         request_load: Callable[[str, Callable[[], Any]], int],
         history_seconds: float,
         record_period: float,
+        sweep_cluster: Any = None,
     ) -> None:
         self.dt = float(dt)
         if not (0.0 < self.dt <= 0.1):
@@ -119,7 +121,7 @@ class Session:
         """The main arm's latest step (the filter view analyses it)."""
         from app.session.teaching import Teaching  # its sweep imports app.sweep, which imports this module
 
-        self.teaching = Teaching()
+        self.teaching = Teaching(sweep_cluster)
         label = next((k for k, v in self.robot_choices.items() if tuple(v) == tuple(model_source)), None)
         if label is None:
             label = model.name

@@ -104,10 +104,13 @@ class SweepRunner:
 
     Args:
         context: The worker's start method (``app.sweep.job.CONTEXTS``).
+        cluster: Where the worker runs the tiles: an ``app.sweep.cluster.ClusterSpec`` (``fi-demo --workers N``
+            or ``--scheduler ADDRESS``), or None: in the worker process itself.
     """
 
-    def __init__(self, context: str = "spawn") -> None:
+    def __init__(self, context: str = "spawn", cluster=None) -> None:
         self.context = context
+        self.cluster = cluster
         self.job: SweepJob | None = None
         self._last_poll = -math.inf
         self._robot_version = -1
@@ -126,7 +129,7 @@ class SweepRunner:
         """
         if self.running:
             raise SweepBusyError(f"a sweep is already running ({self.frame.message}); cancel it first")
-        self.job = SweepJob(scenario, grid, self.context, figure=True)
+        self.job = SweepJob(scenario, grid, self.context, figure=True, cluster=self.cluster)
         self._running_robot = robot_version
         self._last_poll = -math.inf
         size = f"{grid.shape[1]} x {grid.shape[0]}"
@@ -134,6 +137,7 @@ class SweepRunner:
         self.frame = dataclasses.replace(self.frame, state="running", fraction=0.0, message=message)
 
     def cancel(self) -> None:
+        """Ask the running sweep to stop (its worker reports "cancelled" at the next poll)."""
         if self.running:
             self.job.cancel()
 

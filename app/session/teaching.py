@@ -17,9 +17,10 @@ from app.session.sweep_runner import SweepRunner
 class Teaching:
     """The filter view, the plots shown, the gain map and the lesson cursor of one session."""
 
-    def __init__(self) -> None:
+    def __init__(self, sweep_cluster=None) -> None:
         self.filter = FilterWatch()
-        self.sweeps = SweepRunner()
+        self.sweeps = SweepRunner(cluster=sweep_cluster)
+        """The gain map; ``sweep_cluster`` (an ``app.sweep.cluster.ClusterSpec`` or None) is where it runs."""
         self.plots: tuple[str, ...] = ()
         """Names of ``app.lessons.lesson.PLOTS`` the plots panel shows; empty: all."""
         self.lessons = LessonCursor()

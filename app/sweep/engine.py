@@ -1,43 +1,39 @@
-"""One sweep: the scenario run for every cell of the grid as batched fi_core simulations, and its result.
+"""One study: every cell of one or more (scenario, grid) families run tile by tile, and the results.
 
-Batching. Every gain fi_core takes per robot (:func:`app.sweep.grid.is_per_element`) is given as a (B,) array
-over one batch; a swept gain that is not is split off: one batch per value of it (one run per cell when
-neither axis is per-element). Element i of a batch computes exactly what a single-robot
-``fi_core.Simulation`` with the scalar gains of cell i computes.
-
-Divergence. fi_core refuses a step that would produce NaN/inf anywhere in a batch (``NumericalError``, state
-unchanged) or a stiffness beyond its integrator's range (``InvalidParameterError`` from ``step``), for the
-whole batch at once. The engine then reruns that batch from t = 0 as two halves, recursively, until the
-failing robots run alone: each is marked diverged (at the time of its failure, its statistics up to then
-kept) and every other cell still gets its full run. One diverged cell costs about one extra run of the grid.
+The grid of each family is cut into tiles (:mod:`app.sweep.tiles`), each ONE batched fi_core simulation.
+An executor runs them: :class:`app.sweep.executor.LocalExecutor` here, one after another (the default),
+or ``app.sweep.cluster.DaskExecutor`` on a Dask cluster. The tile plan does not depend on the executor, so
+the per-cell numbers are identical whoever ran the tiles. A tile that raises is retried once, then reported:
+its cells are marked failed (NaN metrics, score +inf) and every other tile still finishes. With a
+:class:`app.sweep.store.TileStore`, each finished tile is written at once, and a resumed study loads the
+tiles already there instead of running them.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-import fi_core as fc
 from app.sweep import grid as grid_mod
+from app.sweep.executor import LocalExecutor, TileJob
 from app.sweep.grid import Grid
-from app.sweep.metrics import SCORE_TEXT, RunMetrics, compute_score, metric_units
+from app.sweep.metrics import SCORE_TEXT, compute_score, metric_units
 from app.sweep.scenario import Scenario
+from app.sweep.tiles import DEFAULT_TILE_CELLS, SweepCancelledError, TileResult, cell_params, plan_tiles
+
+__all__ = ["ProgressCallback", "SweepCancelledError", "SweepResult", "cell_params", "run_study", "run_sweep"]
 
 ProgressCallback = Callable[[float, str], None]
 """``progress(fraction done in [0, 1], message)``."""
 
 
-class SweepCancelledError(fc.FiError):
-    """The sweep was cancelled before it finished (nothing is returned)."""
-
-
 @dataclass(frozen=True, eq=False)  # array fields: compare by identity
 class SweepResult:
-    """What a sweep found, ready to draw: per-cell arrays of shape (ny, nx) over ``grid`` (cell (iy, ix) has
-    gains ``grid.x.values[ix]``, ``grid.y.values[iy]``). Plain data: it crosses process boundaries."""
+    """What a sweep of one family found, ready to draw: per-cell arrays of shape ``grid.shape``
+    ((ny, nx) in 2-D: cell (iy, ix) has gains ``grid.x.values[ix]``, ``grid.y.values[iy]``). Plain data."""
 
     grid: Grid
     label: str
@@ -49,58 +45,42 @@ class SweepResult:
     speed_limit: float
     """Joint speed limit the score compares with, rad/s."""
     metrics: dict[str, np.ndarray]
-    """Metric name (``app.sweep.metrics.METRICS``) -> (ny, nx) values; NaN where a cell failed at t = 0."""
+    """Metric name (``app.sweep.metrics.METRICS``) -> values; NaN where a cell failed or failed at t = 0."""
     units: dict[str, str]
     """Metric name -> SI unit."""
     diverged: np.ndarray
-    """(ny, nx) True where fi_core refused a step of that cell (its metrics stop there)."""
+    """True where fi_core refused a step of that cell (its metrics stop there)."""
     diverged_at: np.ndarray
-    """(ny, nx) time of the refused step, s (NaN for the others)."""
+    """Time of the refused step, s (NaN for the others)."""
     score: np.ndarray
-    """(ny, nx) the best-cell score (``score_rule``), +inf for a diverged cell."""
+    """The best-cell score (``score_rule``), +inf for a diverged or failed cell."""
     score_rule: str
     """How the score is computed."""
     final_q: np.ndarray
-    """(ny, nx, n) configuration at the end of each cell's run (where it stopped if diverged)."""
+    """(*shape, n) configuration at the end of each cell's run (where it stopped if diverged)."""
     runs: int
-    """Batched fi_core simulations run (reruns after a divergence included)."""
+    """Batched fi_core simulations run (reruns after a divergence included; resumed tiles' too)."""
     elapsed: float
     """Wall-clock time of the sweep, s."""
+    failed: np.ndarray | None = None
+    """True where the cell's tile raised twice (no numbers: NaN metrics, score +inf)."""
+    errors: tuple[str, ...] = ()
+    """One line per failed tile: which cells, and the exception."""
+    tiles: int = 1
+    """Tiles of the plan."""
+    tiles_resumed: int = 0
+    """Tiles loaded from a previous, interrupted run instead of run."""
 
     @property
-    def best(self) -> tuple[int, int] | None:
-        """(iy, ix) of the lowest score, or None when every cell diverged."""
+    def best(self) -> tuple[int, ...] | None:
+        """Index tuple ((iy, ix) in 2-D) of the lowest score, or None when no cell has a finite one."""
         if not np.any(np.isfinite(self.score)):
             return None
-        iy, ix = np.unravel_index(int(np.argmin(self.score)), self.score.shape)
-        return int(iy), int(ix)
+        return tuple(int(i) for i in np.unravel_index(int(np.argmin(self.score)), self.score.shape))
 
-    def gains_at(self, cell: tuple[int, int]) -> dict[str, float]:
-        """``{x name: value, y name: value}`` of cell (iy, ix), e.g. to apply it."""
-        iy, ix = cell
-        return {self.grid.x.name: float(self.grid.x.values[ix]), self.grid.y.name: float(self.grid.y.values[iy])}
-
-
-def cell_params(scenario: Scenario, grid: Grid, cell: tuple[int, int]) -> fc.SimulationParams:
-    """The scalar parameters of one cell (iy, ix): what a single-robot simulation of it runs."""
-    iy, ix = cell
-    params = grid_mod.with_gain(scenario.params, grid.x.name, float(grid.x.values[ix]))
-    return grid_mod.with_gain(params, grid.y.name, float(grid.y.values[iy]))
-
-
-def plan_batches(grid: Grid) -> list[np.ndarray]:
-    """Flat cell indices (iy * nx + ix) of each batched run: one run if both gains are per-element, one per
-    value of a gain that is not (and one per cell when neither is)."""
-    ny, nx = grid.shape
-    index = np.arange(ny * nx).reshape(ny, nx)
-    per_x, per_y = grid_mod.is_per_element(grid.x.name), grid_mod.is_per_element(grid.y.name)
-    if per_x and per_y:
-        return [index.ravel()]
-    if per_x:
-        return [index[iy] for iy in range(ny)]
-    if per_y:
-        return [index[:, ix] for ix in range(nx)]
-    return [np.array([i]) for i in index.ravel()]
+    def gains_at(self, cell: tuple[int, ...]) -> dict[str, float]:
+        """``{gain: value}`` of a cell ((iy, ix) in 2-D), e.g. to apply it."""
+        return self.grid.gains_at(cell)
 
 
 def run_sweep(
@@ -108,125 +88,122 @@ def run_sweep(
     grid: Grid,
     progress: ProgressCallback | None = None,
     cancel=None,
+    *,
+    executor=None,
+    tile_cells: int = DEFAULT_TILE_CELLS,
+    store=None,
 ) -> SweepResult:
-    """Run the scenario for every cell of the grid.
+    """Run the scenario for every cell of the grid (:func:`run_study` of one family)."""
+    return run_study([(scenario, grid)], progress, cancel, executor=executor, tile_cells=tile_cells, store=store)[0]
+
+
+def run_study(
+    families: Sequence[tuple[Scenario, Grid]],
+    progress: ProgressCallback | None = None,
+    cancel=None,
+    *,
+    executor=None,
+    tile_cells: int = DEFAULT_TILE_CELLS,
+    store=None,
+) -> list[SweepResult]:
+    """Run every cell of every (scenario, grid) family.
 
     Args:
-        scenario: What to run.
-        grid: The two gains and their values (see :func:`app.sweep.grid.make_grid`).
-        progress: Called about 200 times per batch with (fraction done, message), from this thread.
-        cancel: Anything with ``is_set()`` (a ``threading.Event`` or ``multiprocessing.Event``); checked as
-            often as progress is reported.
+        families: What to sweep; each its own tiles (its own batch family).
+        progress: Called with (fraction done, message) from this thread, as tiles advance or finish.
+        cancel: Anything with ``is_set()`` (``threading.Event``, ``multiprocessing.Event``), checked as often
+            as progress is reported and between finished tiles.
+        executor: Who runs the tiles (default: :class:`LocalExecutor`, in this process).
+        tile_cells: Most cells per tile.
+        store: A :class:`app.sweep.store.TileStore`: finished tiles are written there as they come, and tiles
+            already there are loaded, not run.
 
     Raises:
-        SweepCancelledError: ``cancel`` was set.
-        fi_core.InvalidParameterError: a swept gain that the scenario does not use or cannot take.
+        SweepCancelledError: ``cancel`` was set (or Ctrl-C); the tiles finished so far are in ``store``.
+        fi_core.InvalidParameterError: a swept gain a scenario does not use, a bad tile size.
     """
-    for axis in (grid.x, grid.y):
-        grid_mod.check_relevant(axis.name, scenario.params)
+    for scenario, grid in families:
+        for axis in grid.axes:
+            grid_mod.check_relevant(axis.name, scenario.params)
     start = time.perf_counter()
-    run = _Runner(scenario, grid, progress, cancel)
-    pending = list(reversed(plan_batches(grid)))
-    while pending:
-        cells = pending.pop()
-        halves = run.run_batch(cells)
-        if halves:
-            pending.extend(reversed(halves))
-            run.planned += len(cells) * scenario.n_steps
-    return run.result(time.perf_counter() - start)
+    executor = executor or LocalExecutor()
+    plans = [plan_tiles(grid, tile_cells) for _, grid in families]
+    books = [_Book(sc, g, len(p)) for (sc, g), p in zip(families, plans, strict=True)]
+    jobs: list[TileJob] = []
+    slots: list[tuple[int, int]] = []
+    for f, ((sc, g), plan) in enumerate(zip(families, plans, strict=True)):
+        for t, cells in enumerate(plan):
+            done = store.load(f, t, cells) if store is not None else None
+            if done is not None:
+                books[f].add(done, resumed=True)
+            else:
+                jobs.append(TileJob(sc, g, cells))
+                slots.append((f, t))
+    meter = _Meter(books, progress, cancel)
+    meter.report()
+    for index, result, error in executor.run(jobs, cancel, meter.running):
+        f, t = slots[index]
+        if result is not None:
+            if store is not None:
+                store.save(f, t, result)
+            books[f].add(result)
+        else:
+            books[f].fail(jobs[index].cells, t, error)
+        meter.finished(index, jobs[index])
+    meter.check_cancel()
+    elapsed = time.perf_counter() - start
+    results = [book.result(elapsed) for book in books]
+    meter.report(final=True)
+    return results
 
 
-class _Runner:
-    """The state of one sweep: per-cell outputs filled batch by batch, and the progress bookkeeping."""
+class _Book:
+    """The per-cell outputs of one family, filled tile by tile."""
 
-    def __init__(self, scenario: Scenario, grid: Grid, progress: ProgressCallback | None, cancel) -> None:
-        self.scenario = scenario
-        self.grid = grid
-        self.progress = progress
-        self.cancel = cancel
+    def __init__(self, scenario: Scenario, grid: Grid, tiles: int) -> None:
+        self.scenario, self.grid, self.tiles = scenario, grid, tiles
         size = grid.size
-        self.has_obstacle = scenario.params.obstacle is not None
         self.metrics: dict[str, np.ndarray] = {}
         self.diverged = np.zeros(size, dtype=bool)
         self.diverged_at = np.full(size, np.nan)
-        self.final_q = np.zeros((size, scenario.chain.n_dof))
-        self.done = 0  # robot-steps finished
-        self.planned = size * scenario.n_steps  # robot-steps to run (grows with reruns)
-        self.reported = 0.0
+        self.failed = np.zeros(size, dtype=bool)
+        self.final_q = np.full((size, scenario.chain.n_dof), np.nan)
+        self.errors: list[str] = []
         self.runs = 0
-        self.finished_cells = 0
+        self.resumed = 0
+        self.cells_done = 0
 
-    def _params(self, cells: np.ndarray) -> tuple[fc.SimulationParams, int | None]:
-        # Per-element gains as (B,) arrays; a gain that is not per-element has one value over the batch.
-        iy, ix = np.divmod(cells, self.grid.shape[1])
-        params, batched = self.scenario.params, False
-        for axis, idx in ((self.grid.x, ix), (self.grid.y, iy)):
-            values = axis.values[idx]
-            if grid_mod.is_per_element(axis.name):
-                params, batched = grid_mod.with_gain(params, axis.name, values.copy()), True
-            else:
-                params = grid_mod.with_gain(params, axis.name, float(values[0]))
-        return params, (len(cells) if batched else None)
-
-    def run_batch(self, cells: np.ndarray) -> list[np.ndarray]:
-        """Run one batch; returns [] when done, or the two halves to rerun after a divergence."""
-        params, batch = self._params(cells)
-        sc = self.scenario
-        sim = sc.simulation(params, batch)
-        acc = RunMetrics(len(cells), params, sc.chain, sc.control_points)
-        every = max(1, sc.n_steps // 200)
-        self.runs += 1
-        failed_at = None
-        with np.errstate(all="ignore"):  # fi_core refuses non-finite steps itself
-            for k in range(sc.n_steps):
-                if k % every == 0:
-                    self._tick(len(cells) * k, f"{self.finished_cells}/{self.grid.size} cells, t = {k * sc.dt:.2f} s")
-                try:
-                    snap = sim.step(sc.dt)
-                except fc.FiError:
-                    failed_at = k * sc.dt
-                    break
-                acc.update(snap)
-        self.done += len(cells) * (sc.n_steps if failed_at is None else acc.steps)
-        if failed_at is not None and len(cells) > 1:
-            half = len(cells) // 2
-            return [cells[:half], cells[half:]]
-        acc.finish(sim.q)
-        self._store(cells, acc, failed_at)
-        return []
-
-    def _store(self, cells: np.ndarray, acc: RunMetrics, failed_at: float | None) -> None:
-        for name, values in acc.as_dict(self.has_obstacle).items():
+    def add(self, tile: TileResult, resumed: bool = False) -> None:
+        cells = tile.cells
+        for name, values in tile.metrics.items():
             self.metrics.setdefault(name, np.full(self.grid.size, np.nan))[cells] = values
-        self.final_q[cells] = acc.final_q
-        if failed_at is not None:
-            self.diverged[cells] = True
-            self.diverged_at[cells] = failed_at
-        self.finished_cells += len(cells)
+        self.diverged[cells] = tile.diverged
+        self.diverged_at[cells] = tile.diverged_at
+        self.final_q[cells] = tile.final_q
+        self.runs += tile.runs
+        self.resumed += int(resumed)
+        self.cells_done += len(cells)
 
-    def _tick(self, running: int, message: str) -> None:
-        if self.cancel is not None and self.cancel.is_set():
-            raise SweepCancelledError("sweep cancelled")
-        if self.progress is not None:
-            self.reported = max(self.reported, min(1.0, (self.done + running) / self.planned))
-            self.progress(self.reported, message)
+    def fail(self, cells: np.ndarray, tile: int, error: str) -> None:
+        self.failed[cells] = True
+        self.cells_done += len(cells)
+        self.errors.append(f"tile {tile} (cells {int(cells[0])}-{int(cells[-1])}) failed twice: {error}")
 
     def result(self, elapsed: float) -> SweepResult:
-        shape = self.grid.shape
-        metrics = {name: values.reshape(shape) for name, values in self.metrics.items()}
-        diverged = self.diverged.reshape(shape)
-        limit = self.scenario.speed_limit
-        score = compute_score(metrics["max_position_error"], metrics["max_joint_speed"], diverged, limit)
-        if self.progress is not None:
-            self.progress(1.0, f"{self.grid.size}/{self.grid.size} cells, {int(diverged.sum())} diverged")
+        sc, shape = self.scenario, self.grid.shape
+        names = [n for n in metric_units(sc.params) if n != "min_obstacle_distance" or sc.params.obstacle is not None]
+        metrics = {n: self.metrics.get(n, np.full(self.grid.size, np.nan)).reshape(shape) for n in names}
+        diverged, failed = self.diverged.reshape(shape), self.failed.reshape(shape)
+        limit = sc.speed_limit
+        score = compute_score(metrics["max_position_error"], metrics["max_joint_speed"], diverged | failed, limit)
         return SweepResult(
             grid=self.grid,
-            label=self.scenario.label,
-            duration=self.scenario.n_steps * self.scenario.dt,
-            dt=self.scenario.dt,
+            label=sc.label,
+            duration=sc.n_steps * sc.dt,
+            dt=sc.dt,
             speed_limit=limit,
             metrics=metrics,
-            units={k: v for k, v in metric_units(self.scenario.params).items() if k in metrics},
+            units={k: v for k, v in metric_units(sc.params).items() if k in metrics},
             diverged=diverged,
             diverged_at=self.diverged_at.reshape(shape),
             score=score,
@@ -234,4 +211,52 @@ class _Runner:
             final_q=self.final_q.reshape(shape + (-1,)),
             runs=self.runs,
             elapsed=elapsed,
+            failed=failed,
+            errors=tuple(self.errors),
+            tiles=self.tiles,
+            tiles_resumed=self.resumed,
         )
+
+
+class _Meter:
+    """Progress in robot-steps (reruns after a divergence add to the plan), and the cancel check."""
+
+    def __init__(self, books: list[_Book], progress: ProgressCallback | None, cancel) -> None:
+        self.books, self.progress, self.cancel = books, progress, cancel
+        self.cells = sum(b.grid.size for b in books)
+        self.planned = sum(b.grid.size * b.scenario.n_steps for b in books)
+        self.done = sum(b.cells_done * b.scenario.n_steps for b in books)  # resumed tiles
+        self.running_steps: dict[int, int] = {}
+        self.reported = 0.0
+
+    def cells_done(self) -> int:
+        return sum(b.cells_done for b in self.books)
+
+    def check_cancel(self) -> None:
+        if self.cancel is not None and self.cancel.is_set():
+            raise SweepCancelledError("sweep cancelled")
+
+    def running(self, index: int, steps: int) -> None:
+        """A tile in progress has done ``steps`` robot-steps (the local executor reports this)."""
+        self.check_cancel()
+        self.running_steps[index] = steps
+        self.report()
+
+    def finished(self, index: int, job: TileJob) -> None:
+        self.running_steps.pop(index, None)
+        self.done += len(job.cells) * job.scenario.n_steps
+        self.check_cancel()
+        self.report()
+
+    def report(self, final: bool = False) -> None:
+        if self.progress is None:
+            return
+        fraction = 1.0 if final else min(1.0, (self.done + sum(self.running_steps.values())) / self.planned)
+        self.reported = max(self.reported, fraction)
+        cells = self.cells_done()
+        message = f"{cells}/{self.cells} cells"
+        if final:
+            diverged = sum(int(b.diverged.sum()) for b in self.books)
+            failed = sum(int(b.failed.sum()) for b in self.books)
+            message += f", {diverged} diverged" + (f", {failed} failed" if failed else "")
+        self.progress(self.reported, message)

@@ -1,4 +1,4 @@
-"""The two gain axes of a sweep: which gains can be swept, their units, and log-spaced values around the current ones.
+"""The gain axes of a sweep: which gains can be swept, their units, and log-spaced values around the current ones.
 
 A gain is read from and written into ``fi_core.SimulationParams`` by name (:data:`GAINS`); ``alpha_f`` lives in
 the obstacle (``params.obstacle.alpha``). Whether fi_core takes a gain per robot over a batch (a (B,) array) is
@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +22,10 @@ from fi_core.validation import check_array, check_choice, check_scalar
 
 MAX_POINTS = 64
 """Largest number of values on one axis (a 64 x 64 grid at most)."""
+MAX_AXES = 6
+"""Most gains swept at once."""
+MAX_CELLS = 1_000_000
+"""Most cells of one grid (10⁶: hours on one machine, minutes on a cluster; see docs/sweep.md)."""
 DEFAULT_SHAPE = (12, 12)
 """Default (values of x, values of y)."""
 DEFAULT_SPAN = 100.0
@@ -182,30 +187,103 @@ class GainAxis:
         return f"{GAINS[self.name].label} [{self.unit}]"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Grid:
-    """The two axes; cell (iy, ix) has gain x = ``x.values[ix]`` and y = ``y.values[iy]``."""
+    """Two or more gain axes (``Grid(x, y, *others)``), each a different gain.
 
-    x: GainAxis
-    y: GainAxis
+    Per-cell arrays have shape :attr:`shape` = (n_last, ..., n_y, n_x): the first axis varies fastest, so a
+    2-D grid's arrays are (ny, nx) with cell (iy, ix) at gains ``x.values[ix]``, ``y.values[iy]``. Flat cell
+    indices are C-order over that shape.
+    """
 
-    def __post_init__(self) -> None:
-        if self.x.name == self.y.name:
-            raise fc.InvalidParameterError("grid axes", (self.x.name, self.y.name), "two different gains")
+    axes: tuple[GainAxis, ...]
+    """(x, y, ...): the first two are the heat map's axes, the others its small multiples."""
+
+    def __init__(self, *axes: GainAxis) -> None:
+        if not 2 <= len(axes) <= MAX_AXES or not all(isinstance(a, GainAxis) for a in axes):
+            raise fc.InvalidParameterError("grid axes", axes, f"2 to {MAX_AXES} GainAxis")
+        names = [a.name for a in axes]
+        if len(set(names)) != len(names):
+            raise fc.InvalidParameterError("grid axes", tuple(names), "different gains on every axis")
+        size = math.prod(len(a.values) for a in axes)
+        if size > MAX_CELLS:
+            raise fc.InvalidParameterError("grid size", size, f"at most {MAX_CELLS} cells")
+        object.__setattr__(self, "axes", tuple(axes))
 
     @property
-    def shape(self) -> tuple[int, int]:
-        """(ny, nx): the shape of every per-cell array."""
-        return len(self.y.values), len(self.x.values)
+    def x(self) -> GainAxis:
+        return self.axes[0]
+
+    @property
+    def y(self) -> GainAxis:
+        return self.axes[1]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """(n_last, ..., ny, nx): the shape of every per-cell array."""
+        return tuple(len(a.values) for a in reversed(self.axes))
 
     @property
     def size(self) -> int:
-        return len(self.x.values) * len(self.y.values)
+        return math.prod(self.shape)
 
-    def cell_gains(self) -> tuple[np.ndarray, np.ndarray]:
-        """((ny, nx), (ny, nx)) the x and y gain of every cell."""
-        gx, gy = np.meshgrid(self.x.values, self.y.values)
-        return gx, gy
+    def axis_indices(self, cells: np.ndarray) -> list[np.ndarray]:
+        """Per axis (x first), the value index of every flat cell index in ``cells`` ((B,) ints each)."""
+        return list(reversed(np.unravel_index(np.asarray(cells, dtype=np.int64), self.shape)))
+
+    def gains_at(self, cell: tuple[int, ...]) -> dict[str, float]:
+        """``{gain: value}`` of one cell, given as an index tuple in :attr:`shape` order (..., iy, ix)."""
+        return {a.name: float(a.values[i]) for a, i in zip(self.axes, reversed(cell), strict=True)}
+
+
+_NUMBER = r"[-+]?(?:\d{1,20}(?:\.\d{0,20})?|\.\d{1,20})(?:[eE][-+]?\d{1,3})?"
+_RANGE = re.compile(rf"({_NUMBER}):({_NUMBER}):(\d{{1,3}})(?::(log|lin))?")
+_LIST = re.compile(rf"{_NUMBER}(?:,{_NUMBER}){{0,{MAX_POINTS - 1}}}")
+
+
+def parse_axis(text: str, params: fc.SimulationParams) -> GainAxis:
+    """``--axis`` text -> a :class:`GainAxis` for a scenario with ``params``.
+
+    ``NAME=LOW:HIGH:N[:log|lin]`` (N values from LOW to HIGH, log-spaced by default) or ``NAME=V1,V2,...``
+    (strictly increasing), values in the gain's unit and valid range.
+
+    Raises:
+        fi_core.InvalidParameterError: malformed text, an unknown gain or one the scenario does not use, a bad
+            count or range (the message names the axis and the valid forms).
+    """
+    text = str(text)
+    shown = text if len(text) <= 60 else text[:57] + "..."
+    form = f"NAME=LOW:HIGH:N[:log|lin] or NAME=V1,V2,... with N in [1, {MAX_POINTS}], e.g. gamma=1e2:1e6:12:log"
+    name, sep, spec = text.partition("=")
+    name, spec = name.strip(), spec.strip()
+    if not sep:
+        raise fc.InvalidParameterError("axis", shown, form)
+    check_choice("gain", name, tuple(GAINS))
+    check_relevant(name, params)
+    gain = GAINS[name]
+    match = _RANGE.fullmatch(spec)
+    if match:
+        low, high, points = float(match.group(1)), float(match.group(2)), int(match.group(3))
+        if not 1 <= points <= MAX_POINTS or (points == 1 and low != high) or (points > 1 and not low < high):
+            raise fc.InvalidParameterError(
+                "axis", shown, f"LOW < HIGH and N in [2, {MAX_POINTS}] (or LOW = HIGH, N = 1)"
+            )
+        if match.group(4) == "lin":
+            values = np.linspace(low, high, points)
+        else:
+            if low <= 0:
+                raise fc.InvalidParameterError("axis", shown, "a log axis with LOW > 0 (or :lin)")
+            values = np.geomspace(low, high, points)
+            values[[0, -1]] = low, high  # exactly the ends the user wrote
+    elif _LIST.fullmatch(spec):
+        values = np.array([float(v) for v in spec.split(",")])
+    else:
+        raise fc.InvalidParameterError("axis", shown, form)
+    if not np.all(np.isfinite(values)) or np.any(values <= gain.low) or np.any(values > gain.high):
+        raise fc.InvalidParameterError("axis", shown, f"{name} values in ({gain.low:g}, {gain.high:g}]")
+    if np.any(np.diff(values) <= 0):
+        raise fc.InvalidParameterError("axis", shown, "strictly increasing values")
+    return GainAxis(name, values, get_gain(params, name), gain_unit(name, params))
 
 
 def log_axis(name: str, current: float, points: int, span: float = DEFAULT_SPAN) -> np.ndarray:

@@ -7,6 +7,12 @@ second to read the latest :class:`Progress`, may :meth:`SweepJob.cancel`, and ta
 default: the app runs threads, and forking a threaded process is unsafe. It streams messages over a queue:
 ``("progress", fraction, message)``, then one of ``("result", SweepResult)``, ``("cancelled",)``,
 ``("error", text)``.
+
+The worker never outlives the process that started it, however that one died (``kill -9`` included): a
+watchdog thread in the worker checks its parent's pid every ``WATCH_PERIOD`` and exits at once when the
+worker has been orphaned (the resource tracker that multiprocessing started for the queue then sees its
+last user gone and exits too). With a :class:`app.sweep.cluster.ClusterSpec` the worker runs the tiles on
+Dask; a local cluster's processes are the worker's children and end with it.
 """
 
 from __future__ import annotations
@@ -27,9 +33,13 @@ CONTEXTS = ("spawn", "forkserver")
 """Start methods allowed for the worker (never "fork": the app has threads)."""
 STATES = ("running", "done", "cancelled", "failed")
 PROGRESS_PERIOD = 0.05
+"""Seconds between two progress messages of the worker (the engine reports more often)."""
 NICENESS = 19
 """The worker's ``os.nice`` increment: the lowest priority, so it runs on the time the demo leaves."""
-"""Seconds between two progress messages of the worker (the engine reports more often)."""
+WATCH_PERIOD = 0.5
+"""Seconds between two checks, in the worker, that its parent is still alive."""
+EXIT_ORPHANED = 3
+"""The worker's exit code when it found its parent gone."""
 
 
 class SweepJobError(fc.FiError, RuntimeError):
@@ -57,13 +67,34 @@ def _lower_priority(pid: int) -> None:
         pass
 
 
-def _work(scenario: Scenario, grid: Grid, out, cancel, figure: bool = False) -> None:
+def watch_parent(parent: int, period: float = WATCH_PERIOD) -> threading.Thread:
+    """Start a daemon thread that ends this process (``os._exit``) once its parent is no longer ``parent``.
+
+    An orphan is re-parented (to init or a subreaper), so ``getppid()`` changes the moment the parent dies:
+    no signal needs to arrive, and it works whatever killed the parent.
+    """
+    import os
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(period)  # pacing the check; nothing waits on it
+        os._exit(EXIT_ORPHANED)
+
+    thread = threading.Thread(target=watch, name="fi-demo-sweep-watchdog", daemon=True)
+    thread.start()
+    return thread
+
+
+def _work(scenario: Scenario, grid: Grid, out, cancel, figure: bool = False, cluster=None, parent=None) -> None:
     """The worker process's body: run the sweep, stream progress, send the outcome (and its heat maps as an
     RGB image when ``figure``: matplotlib runs here, never in the app's process)."""
+    import contextlib
     import os
 
     from app.sweep.engine import run_sweep
 
+    if parent is not None:
+        watch_parent(parent)
     _lower_priority(os.getpid())  # the parent did already, unless it could not
     last = [0.0]
 
@@ -74,7 +105,13 @@ def _work(scenario: Scenario, grid: Grid, out, cancel, figure: bool = False) -> 
             out.put(("progress", fraction, message))
 
     try:
-        result = run_sweep(scenario, grid, progress, cancel)
+        with contextlib.ExitStack() as stack:
+            executor = None
+            if cluster is not None:
+                from app.sweep.cluster import open_executor
+
+                executor = stack.enter_context(open_executor(cluster))
+            result = run_sweep(scenario, grid, progress, cancel, executor=executor)
     except SweepCancelledError:
         out.put(("cancelled",))
     except Exception as exc:  # the parent reports it; the worker must not die silently
@@ -96,19 +133,24 @@ class SweepJob:
         grid: The gains and their values.
         context: Start method, one of :data:`CONTEXTS`.
         figure: Also draw the heat maps in the worker (:attr:`image`, (H, W, 3) uint8) once the sweep is done.
+        cluster: Run the tiles on this Dask cluster (``app.sweep.cluster.ClusterSpec``), or None: in the worker.
 
     Raises:
         fi_core.InvalidParameterError: unknown context.
     """
 
-    def __init__(self, scenario: Scenario, grid: Grid, context: str = "spawn", figure: bool = False) -> None:
+    def __init__(
+        self, scenario: Scenario, grid: Grid, context: str = "spawn", figure: bool = False, cluster=None
+    ) -> None:
+        import os
+
         check_choice("start method", context, CONTEXTS)
         ctx = mp.get_context(context)
         self._queue = ctx.Queue()
         self._cancel = ctx.Event()
         self._process = ctx.Process(
             target=_work,
-            args=(scenario, grid, self._queue, self._cancel, bool(figure)),
+            args=(scenario, grid, self._queue, self._cancel, bool(figure), cluster, os.getpid()),
             name="fi-demo-sweep",
             daemon=True,
         )

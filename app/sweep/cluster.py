@@ -1,0 +1,195 @@
+"""Tiles on a Dask cluster: a local one of N worker processes (``--workers N``) or an existing one
+(``--scheduler tcp://HOST:8786``).
+
+Dask (``distributed``) is the optional extra ``[cluster]``; it is imported only when a cluster is asked for
+(:func:`open_executor`), never by ``import app``. Each tile is one task (``app.sweep.tiles.run_tile`` on the
+worker), submitted with ``retries=1``: a tile that raises is run once more, then its error is reported.
+Cancel (Ctrl-C, the browser's Cancel) sets a cluster-wide ``distributed.Event`` that running tiles check
+about once a second, and cancels the tasks not started; a local cluster is then closed with its processes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import re
+import time
+import uuid
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import fi_core as fc
+from app.sweep.executor import RunningCallback, TileJob, TileOutcome, describe
+from app.sweep.tiles import SweepCancelledError, run_tile
+
+MAX_WORKERS = 256
+"""Most local worker processes (``--workers``)."""
+CANCEL_CHECK_PERIOD = 1.0
+"""Seconds between two checks of the cancel flag inside a running tile (each asks the scheduler)."""
+WAIT_PERIOD = 0.2
+"""Seconds between two checks of the local cancel while waiting for tiles."""
+CONNECT_TIMEOUT = 10.0
+"""Seconds to reach a ``--scheduler`` before giving up."""
+MISSING = "Dask is not installed: pip install 'fi-demo[cluster]' (or: pip install distributed)"
+_ADDRESS = re.compile(r"(tcp|tls|ws|wss|inproc)://[A-Za-z0-9._\-\[\]:]{1,255}")
+
+
+class ClusterError(fc.FiError, RuntimeError):
+    """No cluster: Dask missing, a scheduler that does not answer, a local cluster that did not start."""
+
+
+@dataclass(frozen=True)
+class ClusterSpec:
+    """Where tiles run: ``workers`` local processes, or the cluster at ``scheduler`` (exactly one is set)."""
+
+    workers: int | None = None
+    """Local Dask worker processes, 1 .. MAX_WORKERS."""
+    scheduler: str | None = None
+    """Address of a running Dask scheduler, e.g. ``tcp://10.0.0.5:8786``."""
+
+    def __post_init__(self) -> None:
+        if (self.workers is None) == (self.scheduler is None):
+            raise fc.InvalidParameterError("cluster", (self.workers, self.scheduler), "workers or a scheduler")
+        if self.workers is not None:
+            check_workers(self.workers)
+        else:
+            check_scheduler(self.scheduler)
+
+    def describe(self) -> str:
+        return f"{self.workers} local Dask workers" if self.workers is not None else f"Dask at {self.scheduler}"
+
+
+def check_workers(value) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_WORKERS:
+        raise fc.InvalidParameterError("workers", value, f"an integer in [1, {MAX_WORKERS}]")
+    return value
+
+
+def check_scheduler(text) -> str:
+    """A scheduler address ``PROTOCOL://HOST:PORT`` (tcp, tls, ws, wss; inproc for tests)."""
+    if not isinstance(text, str) or not _ADDRESS.fullmatch(text):
+        shown = text if not isinstance(text, str) or len(text) <= 60 else text[:57] + "..."
+        raise fc.InvalidParameterError("scheduler", shown, "an address such as tcp://HOST:8786 (tcp, tls, ws, wss)")
+    if not text.startswith("inproc://"):
+        port = text.rsplit(":", 1)[-1]
+        if not port.isdigit() or not 0 < int(port) <= 65535:
+            raise fc.InvalidParameterError(
+                "scheduler", text, "an address with a port in 1..65535, e.g. tcp://HOST:8786"
+            )
+    return text
+
+
+def require_dask() -> None:
+    """Raise :class:`ClusterError` (one line: how to install it) unless ``distributed`` is importable."""
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise ClusterError(MISSING) from None
+
+
+class _ClusterCancel:
+    """The cancel flag as a running tile sees it: a ``distributed.Event``, read at most once a second."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self._last = 0.0
+
+    def check(self, _steps: int) -> None:
+        now = time.monotonic()
+        if now - self._last < CANCEL_CHECK_PERIOD:
+            return
+        self._last = now
+        from distributed import Event
+
+        if Event(self.name).is_set():
+            raise SweepCancelledError("sweep cancelled")
+
+
+def _remote_tile(scenario, grid, cells, cancel_name: str):
+    """The task: one tile on a worker (module-level, so workers import it rather than unpickle code)."""
+    return run_tile(scenario, grid, cells, _ClusterCancel(cancel_name).check)
+
+
+class DaskExecutor:
+    """Runs tiles as Dask tasks on ``client``'s cluster (see the module docstring)."""
+
+    def __init__(self, client) -> None:
+        self.client = client
+
+    def run(self, jobs: Sequence[TileJob], cancel, running: RunningCallback) -> Iterator[TileOutcome]:
+        from distributed import Event, wait
+
+        client = self.client
+        name = f"fi-sweep-cancel-{uuid.uuid4().hex}"
+        flag = Event(name, client=client)
+        shared: dict[int, tuple] = {}
+        futures = {}
+        for index, job in enumerate(jobs):
+            key = id(job.scenario), id(job.grid)
+            if key not in shared:  # one copy of each family's scenario and grid on the cluster
+                shared[key] = tuple(client.scatter([job.scenario, job.grid], hash=False))
+            sc, g = shared[key]
+            future = client.submit(
+                _remote_tile, sc, g, job.cells, name, retries=1, pure=False, key=f"fi-sweep-tile-{name[16:]}-{index}"
+            )
+            futures[future] = index
+        remaining = set(futures)
+        finished = False
+        try:
+            while remaining:
+                try:  # a short wait, so that a cancel is seen within WAIT_PERIOD
+                    done, _ = wait(list(remaining), timeout=WAIT_PERIOD, return_when="FIRST_COMPLETED")
+                except TimeoutError:
+                    done = ()
+                for future in done:
+                    remaining.discard(future)
+                    index = futures[future]
+                    if future.status == "finished":
+                        yield index, future.result(), None
+                    else:
+                        exc = future.exception() if future.status == "error" else SweepCancelledError("cancelled")
+                        if isinstance(exc, SweepCancelledError):
+                            raise SweepCancelledError("sweep cancelled")
+                        yield index, None, describe(exc)
+                    future.release()
+                if cancel is not None and cancel.is_set():
+                    raise SweepCancelledError("sweep cancelled")
+            finished = True
+        finally:
+            if not finished:  # cancel, Ctrl-C, or the caller stopped reading: stop the cluster's work
+                with contextlib.suppress(Exception):
+                    flag.set()
+                with contextlib.suppress(Exception):
+                    client.cancel(list(futures), force=True)
+
+
+@contextlib.contextmanager
+def open_executor(spec: ClusterSpec) -> Iterator[DaskExecutor]:
+    """A :class:`DaskExecutor` on the cluster of ``spec``; a local cluster is closed (its processes ended)
+    when the block exits, however it exits.
+
+    Raises:
+        ClusterError: Dask is not installed, the scheduler does not answer, the local cluster did not start.
+    """
+    require_dask()
+    from distributed import Client, LocalCluster
+
+    cluster = None
+    try:
+        if spec.workers is not None:
+            # One thread per process: a tile is NumPy on small matrices, the GIL would serialise threads.
+            cluster = LocalCluster(n_workers=spec.workers, threads_per_worker=1, processes=True, dashboard_address=None)
+            client = Client(cluster)
+        else:
+            client = Client(spec.scheduler, timeout=CONNECT_TIMEOUT)
+    except (OSError, TimeoutError) as exc:
+        if cluster is not None:
+            cluster.close()
+        raise ClusterError(f"cannot reach the Dask cluster ({spec.describe()}): {describe(exc)}") from None
+    try:
+        yield DaskExecutor(client)
+    finally:
+        with contextlib.suppress(Exception):
+            client.close()
+        if cluster is not None:
+            with contextlib.suppress(Exception):
+                cluster.close()

@@ -110,10 +110,19 @@ def _remote_tile(scenario, grid, cells, cancel_name: str):
 
 
 class DaskExecutor:
-    """Runs tiles as Dask tasks on ``client``'s cluster (see the module docstring)."""
+    """Runs tiles as Dask tasks on ``client``'s cluster (see the module docstring).
 
-    def __init__(self, client) -> None:
+    Args:
+        client: A ``distributed.Client``.
+        owned: The cluster is closed with this executor (see :attr:`owned`).
+    """
+
+    def __init__(self, client, owned: bool = False) -> None:
         self.client = client
+        self.owned = owned
+        """The cluster closes with the executor (:func:`open_executor`): it restores the logs after."""
+        self.quiet = _Quiet()
+        """Silenced once a run is cancelled: the cluster's logs about the stopped work are noise."""
 
     def run(self, jobs: Sequence[TileJob], cancel, running: RunningCallback) -> Iterator[TileOutcome]:
         from distributed import Event, wait
@@ -156,10 +165,31 @@ class DaskExecutor:
             finished = True
         finally:
             if not finished:  # cancel, Ctrl-C, or the caller stopped reading: stop the cluster's work
+                self.quiet.start()  # the owner (open_executor) restores the logs once the cluster is closed
                 with contextlib.suppress(Exception):
                     flag.set()
                 with contextlib.suppress(Exception):
                     client.cancel(list(futures), force=True)
+                if not self.owned:
+                    self.quiet.stop()
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored while the block starts processes (an ignored signal stays ignored across exec, and Python
+    then installs no KeyboardInterrupt handler): a terminal's Ctrl-C reaches the whole process group, and
+    workers that died of it mid-task would print their tracebacks over our one line. We stop them ourselves."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @contextlib.contextmanager
@@ -177,19 +207,53 @@ def open_executor(spec: ClusterSpec) -> Iterator[DaskExecutor]:
     try:
         if spec.workers is not None:
             # One thread per process: a tile is NumPy on small matrices, the GIL would serialise threads.
-            cluster = LocalCluster(n_workers=spec.workers, threads_per_worker=1, processes=True, dashboard_address=None)
+            with _sigint_ignored():  # the workers inherit it: Ctrl-C is this process's to handle
+                cluster = LocalCluster(
+                    n_workers=spec.workers, threads_per_worker=1, processes=True, dashboard_address=None
+                )
             client = Client(cluster)
         else:
             client = Client(spec.scheduler, timeout=CONNECT_TIMEOUT)
-    except (OSError, TimeoutError) as exc:
+    except Exception as exc:  # OSError, TimeoutError, "Nanny failed to start": one line, never a traceback
         if cluster is not None:
             cluster.close()
         raise ClusterError(f"cannot reach the Dask cluster ({spec.describe()}): {describe(exc)}") from None
+    executor = DaskExecutor(client, owned=True)
     try:
-        yield DaskExecutor(client)
+        yield executor
     finally:
-        with contextlib.suppress(Exception):
-            client.close()
-        if cluster is not None:
+        # Closing while tiles run (a cancel, Ctrl-C) makes the scheduler log lost workers and tasks, with
+        # tracebacks: noise about the shutdown the user asked for. Only the outcome is reported.
+        executor.quiet.start()
+        try:
             with contextlib.suppress(Exception):
-                cluster.close()
+                client.close()
+            if cluster is not None:
+                with contextlib.suppress(Exception):
+                    cluster.close()
+        finally:
+            executor.quiet.stop()
+
+
+class _Quiet:
+    """Silence Dask's loggers (its shutdown chatter) from :meth:`start` until :meth:`stop` restores them."""
+
+    NAMES = ("distributed", "tornado", "asyncio")
+
+    def __init__(self) -> None:
+        self.levels: dict[str, int] | None = None
+
+    def start(self) -> None:
+        import logging
+
+        if self.levels is None:
+            self.levels = {name: logging.getLogger(name).level for name in self.NAMES}
+            for name in self.NAMES:
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+    def stop(self) -> None:
+        import logging
+
+        for name, level in (self.levels or {}).items():
+            logging.getLogger(name).setLevel(level)
+        self.levels = None

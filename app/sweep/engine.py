@@ -24,7 +24,15 @@ from app.sweep.metrics import SCORE_TEXT, compute_score, metric_units
 from app.sweep.scenario import Scenario
 from app.sweep.tiles import DEFAULT_TILE_CELLS, SweepCancelledError, TileResult, cell_params, plan_tiles
 
-__all__ = ["ProgressCallback", "SweepCancelledError", "SweepResult", "cell_params", "run_study", "run_sweep"]
+__all__ = [
+    "ProgressCallback",
+    "SweepCancelledError",
+    "SweepResult",
+    "cell_params",
+    "plan_batches",
+    "run_study",
+    "run_sweep",
+]
 
 ProgressCallback = Callable[[float, str], None]
 """``progress(fraction done in [0, 1], message)``."""
@@ -81,6 +89,11 @@ class SweepResult:
     def gains_at(self, cell: tuple[int, ...]) -> dict[str, float]:
         """``{gain: value}`` of a cell ((iy, ix) in 2-D), e.g. to apply it."""
         return self.grid.gains_at(cell)
+
+
+def plan_batches(grid: Grid, tile_cells: int = DEFAULT_TILE_CELLS) -> list[np.ndarray]:
+    """Flat cell indices of each batched run of :func:`run_sweep` (its tiles, before any divergence rerun)."""
+    return plan_tiles(grid, tile_cells)
 
 
 def run_sweep(

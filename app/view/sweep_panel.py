@@ -46,8 +46,10 @@ class SweepPanel:
             gui.add_markdown("Run the current scenario for a grid of two gains, in a background process.")
             self.gui_x = gui.add_dropdown("x gain", labels, initial_value=_label("gamma"))
             self.gui_y = gui.add_dropdown("y gain", labels, initial_value=_label("lambda_p"))
-            self.gui_nx = gui.add_number("cells along x", DEFAULT_SHAPE[0], min=1, max=MAX_POINTS, step=1)
-            self.gui_ny = gui.add_number("cells along y", DEFAULT_SHAPE[1], min=1, max=MAX_POINTS, step=1)
+            # Float-valued on purpose: viser casts a browser's value to the widget's initial type, so an int box
+            # would truncate 2.5 to 2 before anyone sees it; as a float, the session refuses a non-integer count.
+            self.gui_nx = gui.add_number("cells along x", float(DEFAULT_SHAPE[0]), min=1, max=MAX_POINTS, step=1)
+            self.gui_ny = gui.add_number("cells along y", float(DEFAULT_SHAPE[1]), min=1, max=MAX_POINTS, step=1)
             self.gui_duration = gui.add_number(
                 "Duration [s]", 0.0, min=0.0, max=20.0, step=0.1, hint="0: one period of the trajectory (at most 20 s)"
             )

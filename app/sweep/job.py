@@ -17,10 +17,12 @@ Dask; a local cluster's processes are the worker's children and end with it.
 
 from __future__ import annotations
 
+import atexit
 import multiprocessing as mp
 import queue as queue_mod
 import threading
 import time
+import weakref
 from dataclasses import dataclass
 
 import fi_core as fc
@@ -83,6 +85,13 @@ def watch_parent(parent: int, period: float = WATCH_PERIOD) -> threading.Thread:
     thread = threading.Thread(target=watch, name="fi-demo-sweep-watchdog", daemon=True)
     thread.start()
     return thread
+
+
+def _terminate_at_exit(process_ref) -> None:
+    # Registered after multiprocessing's own exit handler, so it runs first (atexit is last-in, first-out).
+    process = process_ref()
+    if process is not None and process.is_alive():
+        process.terminate()
 
 
 def _work(scenario: Scenario, grid: Grid, out, cancel, figure: bool = False, cluster=None, parent=None) -> None:
@@ -152,7 +161,10 @@ class SweepJob:
             target=_work,
             args=(scenario, grid, self._queue, self._cancel, bool(figure), cluster, os.getpid()),
             name="fi-demo-sweep",
-            daemon=True,
+            # A daemonic process may not start children, and a local Dask cluster is the worker's children:
+            # then it is not daemonic, and is terminated at exit by _terminate_at_exit instead (before
+            # multiprocessing joins its non-daemonic children, which would wait for the sweep to end).
+            daemon=cluster is None,
         )
         self._lock = threading.Lock()
         self._state = "running"
@@ -162,6 +174,8 @@ class SweepJob:
         """The heat maps, (H, W, 3) uint8, once done (only with ``figure``)."""
         self._error: str | None = None
         self._process.start()
+        if cluster is not None:
+            atexit.register(_terminate_at_exit, weakref.ref(self._process))
         _lower_priority(self._process.pid)  # at once, before the worker's imports (a second or so of CPU)
 
     # ------------------------------------------------------------------ reading

@@ -21,6 +21,7 @@ import contextlib
 import os
 import re
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -127,11 +128,11 @@ def check_out(text: str) -> Path:
     shown = _shown(text)
     out = Path(text).expanduser()
     probe = out
-    while not probe.exists():  # the nearest existing ancestor must be a writable directory
+    while not _exists(probe):  # the nearest existing ancestor must be a writable directory
         if probe.parent == probe:
             break
         probe = probe.parent
-    if probe.exists() and not probe.is_dir():
+    if _exists(probe) and not probe.is_dir():
         what = "is a file" if probe == out else f"lies under the file {probe}"
         raise _UsageError(f"invalid --out {shown}: {what}; expected a directory")
     try:
@@ -146,19 +147,26 @@ def check_out(text: str) -> Path:
         raise _UsageError(
             f"invalid --out {shown}: the path is too long ({deepest} bytes with its files, max {path_max})"
         )
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise _UsageError(f"invalid --out {shown}: {probe} is not writable")
+    try:  # asked of the file system itself: os.access says yes to root even in /proc
+        os.rmdir(tempfile.mkdtemp(prefix=".fi-sweep-probe-", dir=probe))
+    except OSError as exc:
+        raise _UsageError(f"invalid --out {shown}: {probe} is not writable ({exc.strerror})") from None
     for name in OUTPUTS:
         target = out / name
-        if target.exists() and (target.is_dir() or not os.access(target, os.W_OK)):
+        if _exists(target) and (target.is_dir() or not os.access(target, os.W_OK)):
             what = "is a directory" if target.is_dir() else "is not writable"
             raise _UsageError(f"invalid --out {shown}: {target} {what}; expected a file it can replace")
     tiles = out / DIRECTORY
-    if tiles.exists() and (not tiles.is_dir() or not os.access(tiles, os.W_OK | os.X_OK)):
+    if _exists(tiles) and (not tiles.is_dir() or not os.access(tiles, os.W_OK | os.X_OK)):
         raise _UsageError(f"invalid --out {shown}: {tiles} is not a writable directory (it holds the finished tiles)")
-    if out.exists() and not os.access(out, os.W_OK | os.X_OK):
-        raise _UsageError(f"invalid --out {shown}: {out} is not writable")
     return out
+
+
+def _exists(path: Path) -> bool:
+    try:  # pathlib raises on a name the file system refuses (ENAMETOOLONG): that is checked by name
+        return path.exists()
+    except OSError:
+        return False
 
 
 def _cluster(args: argparse.Namespace):

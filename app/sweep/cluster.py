@@ -14,6 +14,7 @@ import contextlib
 import re
 import time
 import uuid
+import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
@@ -207,7 +208,10 @@ def open_executor(spec: ClusterSpec) -> Iterator[DaskExecutor]:
     try:
         if spec.workers is not None:
             # One thread per process: a tile is NumPy on small matrices, the GIL would serialise threads.
-            with _sigint_ignored():  # the workers inherit it: Ctrl-C is this process's to handle
+            # SIGINT ignored: the workers inherit it, Ctrl-C is this process's to handle. Without a dashboard the
+            # scheduler still serves its health page on 8787, and warns when another cluster holds that port.
+            with _sigint_ignored(), warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message="Port .* is already in use")
                 cluster = LocalCluster(
                     n_workers=spec.workers, threads_per_worker=1, processes=True, dashboard_address=None
                 )

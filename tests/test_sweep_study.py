@@ -88,3 +88,15 @@ def test_a_grid_has_two_to_six_different_axes_and_at_most_a_million_cells(case4)
     big.append(grid.GainAxis("lambda_o", np.arange(1.0, 5.0), 1.0, "1/s"))
     with pytest.raises(fc.InvalidParameterError, match="at most 1000000 cells"):
         grid.Grid(*big)
+
+
+def test_importing_the_app_and_the_sweep_imports_no_dask():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; import app, app.cli, app.server, app.sweep.cli, app.sweep.cluster, app.sweep.job, "
+        "app.session.runner; print(sorted(m for m in ('dask', 'distributed') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -29,7 +29,7 @@ import fi_core as fc
 from app.sweep import grid as grid_mod
 from app.sweep import scenario as scenario_mod
 from app.sweep.engine import SweepCancelledError, run_study
-from app.sweep.outputs import OUTPUTS, write_outputs
+from app.sweep.outputs import OUTPUTS, best_overall, write_outputs
 from app.sweep.progress import ProgressBar
 from app.sweep.store import DIRECTORY, TileStore, describe_study
 from app.sweep.tiles import DEFAULT_TILE_CELLS, MAX_TILE_CELLS
@@ -297,6 +297,9 @@ def main(argv: list[str] | None = None) -> int:
                 f"{cells} cells on {where}, tiles of at most {tile_cells} cells, kept in {store.directory}", flush=True
             )
             results = run_study(families, bar, executor=executor, tile_cells=tile_cells, store=store)
+        bar.close()
+        args_record = vars(args) | {"per_element_gains": per_element, "executor": where, "tile_cells": tile_cells}
+        write_outputs(results, out, args_record)  # under temporary names, renamed at the end
     except (KeyboardInterrupt, SweepCancelledError):
         bar.close()
         print(
@@ -308,11 +311,6 @@ def main(argv: list[str] | None = None) -> int:
         bar.close()
         print(f"fi-demo sweep: error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
-    bar.close()
-    args_record = vars(args) | {"per_element_gains": per_element, "executor": where, "tile_cells": tile_cells}
-    write_outputs(results, out, args_record)
-    from app.sweep.outputs import best_overall
-
     best = best_overall(results)
     resumed = sum(r.tiles_resumed for r in results)
     failed = [e for r in results for e in r.errors]

@@ -87,6 +87,20 @@ def watch_parent(parent: int, period: float = WATCH_PERIOD) -> threading.Thread:
     return thread
 
 
+CLUSTER_TILES = 16
+"""On a cluster, the browser's map is cut into about this many tiles: every worker gets some, and the progress
+bar moves as they finish (a tile reports only when done there)."""
+
+
+def cluster_tiles(grid: Grid, cluster) -> int:
+    """Cells per tile for the browser's sweep: the default in the worker, ~CLUSTER_TILES tiles on a cluster."""
+    from app.sweep.tiles import DEFAULT_TILE_CELLS
+
+    if cluster is None:
+        return DEFAULT_TILE_CELLS
+    return max(1, min(DEFAULT_TILE_CELLS, -(-grid.size // CLUSTER_TILES)))
+
+
 def _terminate_at_exit(process_ref) -> None:
     # Registered after multiprocessing's own exit handler, so it runs first (atexit is last-in, first-out).
     process = process_ref()
@@ -120,7 +134,9 @@ def _work(scenario: Scenario, grid: Grid, out, cancel, figure: bool = False, clu
                 from app.sweep.cluster import open_executor
 
                 executor = stack.enter_context(open_executor(cluster))
-            result = run_sweep(scenario, grid, progress, cancel, executor=executor)
+            result = run_sweep(
+                scenario, grid, progress, cancel, executor=executor, tile_cells=cluster_tiles(grid, cluster)
+            )
     except SweepCancelledError:
         out.put(("cancelled",))
     except Exception as exc:  # the parent reports it; the worker must not die silently

@@ -78,6 +78,8 @@ class SweepResult:
     """Tiles of the plan."""
     tiles_resumed: int = 0
     """Tiles loaded from a previous, interrupted run instead of run."""
+    cpu_s: float = 0.0
+    """CPU time of the tiles run now (not the resumed ones), summed over wherever they ran, s."""
 
     @property
     def best(self) -> tuple[int, ...] | None:
@@ -184,6 +186,7 @@ class _Book:
         self.errors: list[str] = []
         self.runs = 0
         self.resumed = 0
+        self.cpu_s = 0.0
         self.cells_done = 0
 
     def add(self, tile: TileResult, resumed: bool = False) -> None:
@@ -195,6 +198,7 @@ class _Book:
         self.final_q[cells] = tile.final_q
         self.runs += tile.runs
         self.resumed += int(resumed)
+        self.cpu_s += 0.0 if resumed else tile.cpu_s
         self.cells_done += len(cells)
 
     def fail(self, cells: np.ndarray, tile: int, error: str) -> None:
@@ -228,6 +232,7 @@ class _Book:
             errors=tuple(self.errors),
             tiles=self.tiles,
             tiles_resumed=self.resumed,
+            cpu_s=self.cpu_s,
         )
 
 

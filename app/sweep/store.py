@@ -25,7 +25,7 @@ from app.sweep.tiles import TileResult
 
 DIRECTORY = "tiles"
 """Name of the tile directory inside the output directory."""
-_FIELDS = ("cells", "diverged", "diverged_at", "final_q", "runs", "robot_steps")
+_FIELDS = ("cells", "diverged", "diverged_at", "final_q", "runs", "robot_steps", "cpu_s")
 
 
 def describe_study(families: Sequence[tuple[Scenario, Grid]], tile_cells: int) -> dict:
@@ -95,6 +95,7 @@ class TileStore:
                     data["final_q"],
                     int(data["runs"]),
                     int(data["robot_steps"]),
+                    float(data["cpu_s"]),
                 )
         except (OSError, ValueError, KeyError):
             return None

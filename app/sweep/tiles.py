@@ -19,6 +19,7 @@ as it is (``app.sweep.cluster``).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -97,6 +98,8 @@ class TileResult:
     """Batched simulations run (1, plus the reruns after a divergence)."""
     robot_steps: int
     """Robot-steps simulated (reruns included): the tile's work."""
+    cpu_s: float = 0.0
+    """CPU time the tile took in its thread, s (what it costs wherever it ran, whatever the machine's load)."""
 
 
 def _batch_params(scenario: Scenario, grid: Grid, cells: np.ndarray) -> tuple[fc.SimulationParams, int | None]:
@@ -117,6 +120,7 @@ def run_tile(scenario: Scenario, grid: Grid, cells: np.ndarray, progress: TilePr
     Raises:
         SweepCancelledError: from ``progress`` (a cancel).
     """
+    cpu_start = time.thread_time()
     cells = np.asarray(cells, dtype=np.int64)
     size, n = len(cells), scenario.chain.n_dof
     has_obstacle = scenario.params.obstacle is not None
@@ -140,7 +144,8 @@ def run_tile(scenario: Scenario, grid: Grid, cells: np.ndarray, progress: TilePr
         if failed_at is not None:
             diverged[part] = True
             diverged_at[part] = failed_at
-    return TileResult(cells, out_metrics, diverged, diverged_at, final_q, counters["runs"], counters["steps"])
+    cpu = time.thread_time() - cpu_start
+    return TileResult(cells, out_metrics, diverged, diverged_at, final_q, counters["runs"], counters["steps"], cpu)
 
 
 def _run_batch(scenario: Scenario, grid: Grid, cells: np.ndarray, counters: dict, progress: TileProgress | None):

@@ -11,6 +11,7 @@ about once a second, and cancels the tasks not started; a local cluster is then 
 from __future__ import annotations
 
 import contextlib
+import queue
 import re
 import time
 import uuid
@@ -126,7 +127,7 @@ class DaskExecutor:
         """Silenced once a run is cancelled: the cluster's logs about the stopped work are noise."""
 
     def run(self, jobs: Sequence[TileJob], cancel, running: RunningCallback) -> Iterator[TileOutcome]:
-        from distributed import Event, wait
+        from distributed import Event
 
         client = self.client
         name = f"fi-sweep-cancel-{uuid.uuid4().hex}"
@@ -142,27 +143,33 @@ class DaskExecutor:
                 _remote_tile, sc, g, job.cells, name, retries=1, pure=False, key=f"fi-sweep-tile-{name[16:]}-{index}"
             )
             futures[future] = index
-        remaining = set(futures)
+        done: queue.Queue = queue.Queue()  # filled by the futures' callbacks, read here with a timeout
+        for future in futures:
+            future.add_done_callback(done.put)
+        remaining = len(futures)
         finished = False
         try:
             while remaining:
-                try:  # a short wait, so that a cancel is seen within WAIT_PERIOD
-                    done, _ = wait(list(remaining), timeout=WAIT_PERIOD, return_when="FIRST_COMPLETED")
-                except TimeoutError:
-                    done = ()
-                for future in done:
-                    remaining.discard(future)
-                    index = futures[future]
-                    if future.status == "finished":
-                        yield index, future.result(), None
-                    else:
-                        exc = future.exception() if future.status == "error" else SweepCancelledError("cancelled")
-                        if isinstance(exc, SweepCancelledError):
-                            raise SweepCancelledError("sweep cancelled")
-                        yield index, None, describe(exc)
-                    future.release()
                 if cancel is not None and cancel.is_set():
                     raise SweepCancelledError("sweep cancelled")
+                try:  # a short wait, so that a cancel is seen within WAIT_PERIOD
+                    future = done.get(timeout=WAIT_PERIOD)
+                except queue.Empty:
+                    continue
+                remaining -= 1
+                index = futures[future]
+                if future.status == "finished":
+                    result = future.result()
+                    future.release()
+                    yield index, result, None
+                    continue
+                exc = future.exception() if future.status == "error" else SweepCancelledError("cancelled")
+                future.release()
+                if isinstance(exc, SweepCancelledError):
+                    raise SweepCancelledError("sweep cancelled")
+                yield index, None, describe(exc)
+            if cancel is not None and cancel.is_set():
+                raise SweepCancelledError("sweep cancelled")
             finished = True
         finally:
             if not finished:  # cancel, Ctrl-C, or the caller stopped reading: stop the cluster's work

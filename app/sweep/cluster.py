@@ -11,6 +11,7 @@ about once a second, and cancels the tasks not started; a local cluster is then 
 from __future__ import annotations
 
 import contextlib
+import logging
 import queue
 import re
 import time
@@ -219,8 +220,14 @@ def open_executor(spec: ClusterSpec) -> Iterator[DaskExecutor]:
             # scheduler still serves its health page on 8787, and warns when another cluster holds that port.
             with _sigint_ignored(), warnings.catch_warnings():
                 warnings.filterwarnings("ignore", message="Port .* is already in use")
+                # silence_logs: the worker processes' own loggers (a stopping worker logs the scheduler it lost,
+                # with a traceback); a tile's failure still comes back through its future.
                 cluster = LocalCluster(
-                    n_workers=spec.workers, threads_per_worker=1, processes=True, dashboard_address=None
+                    n_workers=spec.workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.CRITICAL,
                 )
             client = Client(cluster)
         else:

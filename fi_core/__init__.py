@@ -29,6 +29,10 @@ from fi_core.filtered_inverse import (
     right_residual,
     theta_dot,
 )
+from fi_core.ik_gains import IKGains
+from fi_core.ik_problem import IK_METHODS
+from fi_core.ik_result import IK_REASONS, IKResult
+from fi_core.ik_velocity import IKVelocity
 from fi_core.joint_limits import JointLimits, limit_distance
 from fi_core.joint_limits import augment as augment_joint_limits
 from fi_core.joint_limits import clamp_velocity as clamp_joint_velocity
@@ -40,12 +44,15 @@ from fi_core.point_kinematics import PointKinematics
 from fi_core.reference import Blend, Circle, Line, Reference, ReferenceSample, StaticPose
 from fi_core.simulation import Simulation
 from fi_core.snapshot import Snapshot
+from fi_core.solve_ik import solve_ik
 from fi_core.task import TASKS, command, compute_task, gain_rows, orientation_error, pose_command, position_error
 
 __all__ = [
     "CONTROL_POINT_MODES",
     "GAMMA_MAX",
     "INTEGRATORS",
+    "IK_METHODS",
+    "IK_REASONS",
     "JOINT_TYPES",
     "LAMBDA_MAX",
     "LAWS",
@@ -59,6 +66,9 @@ __all__ = [
     "FiError",
     "FilterAnalysis",
     "FilteredInverse",
+    "IKGains",
+    "IKResult",
+    "IKVelocity",
     "InvalidParameterError",
     "Joint",
     "JointLimits",
@@ -99,6 +109,7 @@ __all__ = [
     "quaternion",
     "right_residual",
     "singular_values",
+    "solve_ik",
     "theta_dot",
     "transpose_control",
 ]

@@ -1,0 +1,238 @@
+"""The batched IK loop of :func:`fi_core.solve_ik`: B targets as one fi_core batch, no loop over targets.
+
+Each iteration gathers the elements still searching, runs the batch-last kinematics, the stacked exact FI
+step and the modified law on them at once, and makes for each element the decisions a single solve makes
+(``fi_core.solve_ik``: convergence, budgets, stalls, restarts from the same seeded starts). Only the rare
+end of a search is handled element by element.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fi_core.control import dls_control, modified_control, pinv_control
+from fi_core.filtered_inverse import integrate_theta
+from fi_core.ik_diagnosis import diagnose
+from fi_core.ik_gains import IKGains
+from fi_core.ik_problem import IKProblem
+from fi_core.ik_result import CONVERGED, MAX_ITERATIONS, SINGULAR, TIME_BUDGET
+from fi_core.ik_step import (
+    STALL_PATIENCE,
+    STALL_PROGRESS,
+    command,
+    end_of_search,
+    errors,
+    kick_start,
+    outwardness,
+    stall_reason,
+)
+
+
+@dataclass
+class BatchState:
+    """The per-element state of a batched solve (B elements)."""
+
+    q: np.ndarray
+    """(B, n) current configurations."""
+    theta: np.ndarray
+    """(B, n, m_e) FI estimates."""
+    best_q: np.ndarray
+    """(B, n) lowest-residual configuration so far."""
+    best_theta: np.ndarray
+    """(B, n, m_e) the estimate at best_q."""
+    best_r: np.ndarray
+    """(B,) its residual sqrt(|e_p|² + angle²)."""
+    best_reason: np.ndarray
+    """(B,) object: the diagnosis of the search that stalled at best_q ("" if none)."""
+    reason: np.ndarray
+    """(B,) object: "" while searching, else the final reason."""
+    search: np.ndarray
+    """(B,) current search, from 1."""
+    iterations: np.ndarray
+    """(B,) updates of q so far."""
+    steps: np.ndarray = field(init=False)
+    """(B,) updates in the current search."""
+    stall: np.ndarray = field(init=False)
+    """(B,) iterations without progress."""
+    search_best: np.ndarray = field(init=False)
+    """(B,) best residual of the current search."""
+    clipped: np.ndarray = field(init=False)
+    """(B,) the last step was clamped at a joint limit."""
+    limit: np.ndarray = field(init=False)
+    """(B,) trust region: the largest joint step of the next iteration."""
+    last: np.ndarray = field(init=False)
+    """(B,) residual at the last accepted q."""
+    accepted: np.ndarray = field(init=False)
+    """(B, n) the last accepted q."""
+    kick: list = field(init=False)
+    """Per element, the start of its next search after a singular stall (None: the next seeded start)."""
+    kicked: np.ndarray = field(init=False)
+    """(B,) the current search started from a kick."""
+    stalls: list = field(init=False)
+    """Per element, the residuals of its stalls at the rim (``ik_step.end_of_search``)."""
+
+    def __post_init__(self) -> None:
+        B = len(self.q)
+        self.steps = np.zeros(B, dtype=int)
+        self.stall = np.zeros(B, dtype=int)
+        self.search_best = np.full(B, math.inf)
+        self.clipped = np.zeros(B, dtype=bool)
+        self.limit = np.zeros(B)
+        self.last = np.full(B, math.inf)
+        self.accepted = self.q.copy()
+        self.stalls = [[] for _ in range(B)]
+        self.kick = [None] * B
+        self.kicked = np.zeros(B, dtype=bool)
+
+    def restart(self, b: int, pb: IKProblem, max_step: float) -> None:
+        """Start element b's next search from the next seeded start."""
+        self.search[b] += 1
+        kick = self.kick[b]
+        self.q[b] = pb.starts[self.search[b] - 2] if kick is None else kick
+        self.kicked[b], self.kick[b] = kick is not None, None
+        self.theta[b] = 0.0
+        self.steps[b] = self.stall[b] = 0
+        self.search_best[b] = math.inf
+        self.clipped[b] = False
+        self.limit[b], self.last[b] = max_step, math.inf
+
+
+def _new_state(pb: IKProblem) -> BatchState:
+    B, n = pb.q0.shape
+    m_e = pb.m + (pb.limits is not None)
+    theta = np.zeros((B, n, m_e))
+    return BatchState(
+        q=pb.q0.copy(),
+        theta=theta,
+        best_q=pb.q0.copy(),
+        best_theta=theta.copy(),
+        best_r=np.full(B, math.inf),
+        best_reason=np.full(B, "", dtype=object),
+        reason=np.full(B, "", dtype=object),
+        search=np.ones(B, dtype=int),
+        iterations=np.zeros(B, dtype=int),
+    )
+
+
+def run_batch(pb: IKProblem, g: IKGains, search_iterations: int, clock) -> BatchState:
+    """Run every element to its end (module docstring); returns the final state."""
+    st = _new_state(pb)
+    st.limit[:] = g.max_step
+    deadline = math.inf if pb.time_budget is None else clock() + pb.time_budget
+    while True:
+        a = np.flatnonzero(st.reason == "")
+        if not len(a):
+            return st
+        q = st.q[a]
+        p, R, J, _ = pb.kinematics(q)
+        e_p, e_o, angle, to_vector = errors(pb, a, p, R)
+        pos_err = np.linalg.norm(e_p, axis=-1)
+        residual = np.sqrt(pos_err * pos_err + angle * angle)
+        better = residual < st.best_r[a]
+        if better.any():
+            i = a[better]
+            st.best_r[i], st.best_q[i], st.best_theta[i], st.best_reason[i] = (
+                residual[better],
+                q[better],
+                st.theta[i],
+                "",
+            )
+        converged = (pos_err <= pb.tol_position) & (angle <= pb.tol_orientation)
+        if converged.any():
+            i = a[converged]
+            st.reason[i] = CONVERGED
+            st.best_q[i], st.best_theta[i] = q[converged], st.theta[i]
+        out = ~converged & (st.iterations[a] >= pb.max_iterations)
+        st.reason[a[out]] = MAX_ITERATIONS
+        going = ~converged & ~out
+        if going.any() and clock() > deadline:
+            st.reason[a[going]] = TIME_BUDGET
+            going[:] = False
+        capped = going & (st.steps[a] >= search_iterations)
+        going &= ~capped
+        ended = {int(b): "" for b in a[capped]}  # element -> its search's diagnosis
+        flat = {}  # element -> its flat joint direction at a stall
+        # The trust region (as in the single loop): a step that raised the residual is undone, the next halved.
+        gi = np.flatnonzero(going)  # positions in a
+        c = a[gi]
+        r = residual[gi]
+        rejected = r > st.last[c]
+        if rejected.any():
+            k = c[rejected]
+            st.q[k], st.limit[k] = st.accepted[k], 0.5 * st.limit[k]
+            st.stall[k] += 1
+            st.iterations[k] += 1
+            st.steps[k] += 1
+            gi, c, r = gi[~rejected], c[~rejected], r[~rejected]
+        st.limit[c] = np.where(r < st.last[c], np.minimum(g.max_step, 2.0 * st.limit[c]), st.limit[c])
+        st.last[c], st.accepted[c] = r, q[gi]
+        if len(c):
+            progress = r < (1.0 - STALL_PROGRESS) * st.search_best[c]
+            st.search_best[c] = np.where(progress, r, st.search_best[c])
+            st.stall[c] = np.where(progress, 0, st.stall[c] + 1)
+            e_o_g = None if e_o is None else e_o[gi]
+            K, v = command(pb, g, q[gi], J[gi], e_p[gi], e_o_g, None if to_vector is None else to_vector[gi])
+            theta = None
+            if pb.method == "fi":
+                theta = integrate_theta(st.theta[c], K, g.gamma, g.dt)  # eq. (18), one stacked exact step
+                st.theta[c] = theta
+            stalled = np.flatnonzero(st.stall[c] >= STALL_PATIENCE)
+            if len(stalled):
+                s = stalled
+                d = diagnose(K[s], None if theta is None else theta[s], v[s], pb.m, pb.method, g)
+                outward = outwardness(pb, p[gi[s]], e_p[gi[s]], r[s])
+                keep = np.ones(len(c), dtype=bool)
+                for j, k in enumerate(s):
+                    why = stall_reason(bool(st.clipped[c[k]]), float(d.along_filtered[j]), float(outward[j]))
+                    if why:
+                        ended[int(c[k])] = why
+                        flat[int(c[k])] = d.joint_direction[j]
+                        keep[k] = False
+                    else:
+                        st.stall[c[k]] = 0
+                c, K, v, theta = c[keep], K[keep], v[keep], None if theta is None else theta[keep]
+            _step(pb, g, st, c, K, v, theta)
+        for b, why in ended.items():
+            _end_search(pb, st, b, why, float(residual[np.searchsorted(a, b)]), g.max_step, flat.get(b))
+
+
+def _step(pb: IKProblem, g: IKGains, st: BatchState, c: np.ndarray, K, v, theta) -> None:
+    """``Δq`` of elements c (eq. 21 or a baseline), scaled to max_step, clamped into the limits."""
+    if not len(c):
+        return
+    if pb.method == "fi":
+        dq = modified_control(theta, K, v)  # eq. (21)
+    elif pb.method == "dls":
+        dq = dls_control(K, v, g.dls_delta, g.dls_w0)
+    else:
+        dq = pinv_control(K, v)
+    largest = np.abs(dq).max(axis=-1)
+    limit = st.limit[c]
+    dq *= np.where(largest > limit, limit / np.where(largest > 0.0, largest, 1.0), 1.0)[:, None]
+    q = st.q[c] + dq
+    if pb.limits is not None:
+        moved = q
+        q = np.clip(q, pb.limits.lower, pb.limits.upper)
+        st.clipped[c] = (q != moved).any(axis=-1)
+    st.q[c] = q
+    st.iterations[c] += 1
+    st.steps[c] += 1
+
+
+def _end_search(pb: IKProblem, st: BatchState, b: int, why: str, residual: float, max_step: float, flat) -> None:
+    """Element b's search ended with diagnosis ``why`` ("" for none): conclude or restart."""
+    reason, why = end_of_search(pb, b, why, residual, st.stalls[b])
+    if reason:
+        st.reason[b] = reason
+        return
+    if why and residual <= st.best_r[b]:
+        st.best_reason[b] = why
+    if why == SINGULAR and not st.kicked[b]:
+        st.kick[b] = kick_start(pb, st.accepted[b], flat)
+    if st.search[b] <= len(pb.starts):
+        st.restart(b, pb, max_step)
+    else:
+        st.reason[b] = st.best_reason[b] or MAX_ITERATIONS

@@ -8,6 +8,7 @@ end of a search is handled element by element.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -19,6 +20,7 @@ from fi_core.ik_diagnosis import diagnose
 from fi_core.ik_gains import IKGains
 from fi_core.ik_problem import IKProblem
 from fi_core.ik_result import CONVERGED, MAX_ITERATIONS, SINGULAR, TIME_BUDGET
+from fi_core.ik_single import ElementState, run_single
 from fi_core.ik_step import (
     STALL_PATIENCE,
     STALL_PROGRESS,
@@ -28,7 +30,12 @@ from fi_core.ik_step import (
     kick_start,
     outwardness,
     stall_reason,
+    stiffen,
 )
+
+HANDOFF = 8
+"""Elements left from which the batch hands them over to the single-robot path (whose iteration is cheaper
+than a batch's of a few elements, where Python overhead is all the cost)."""
 
 
 @dataclass
@@ -61,6 +68,8 @@ class BatchState:
     """(B,) best residual of the current search."""
     clipped: np.ndarray = field(init=False)
     """(B,) the last step was clamped at a joint limit."""
+    gamma: np.ndarray = field(init=False)
+    """(B,) each search's FI gain (``ik_step.stiffen``), 1/(s m²)."""
     limit: np.ndarray = field(init=False)
     """(B,) trust region: the largest joint step of the next iteration."""
     last: np.ndarray = field(init=False)
@@ -81,13 +90,14 @@ class BatchState:
         self.search_best = np.full(B, math.inf)
         self.clipped = np.zeros(B, dtype=bool)
         self.limit = np.zeros(B)
+        self.gamma = np.zeros(B)
         self.last = np.full(B, math.inf)
         self.accepted = self.q.copy()
         self.stalls = [[] for _ in range(B)]
         self.kick = [None] * B
         self.kicked = np.zeros(B, dtype=bool)
 
-    def restart(self, b: int, pb: IKProblem, max_step: float) -> None:
+    def restart(self, b: int, pb: IKProblem, g: IKGains) -> None:
         """Start element b's next search from the next seeded start."""
         self.search[b] += 1
         kick = self.kick[b]
@@ -97,7 +107,7 @@ class BatchState:
         self.steps[b] = self.stall[b] = 0
         self.search_best[b] = math.inf
         self.clipped[b] = False
-        self.limit[b], self.last[b] = max_step, math.inf
+        self.limit[b], self.last[b], self.gamma[b] = g.max_step, math.inf, g.gamma
 
 
 def _new_state(pb: IKProblem) -> BatchState:
@@ -121,10 +131,13 @@ def run_batch(pb: IKProblem, g: IKGains, search_iterations: int, clock) -> Batch
     """Run every element to its end (module docstring); returns the final state."""
     st = _new_state(pb)
     st.limit[:] = g.max_step
+    st.gamma[:] = g.gamma
     deadline = math.inf if pb.time_budget is None else clock() + pb.time_budget
     while True:
         a = np.flatnonzero(st.reason == "")
-        if not len(a):
+        if len(a) <= HANDOFF:
+            for b in a:
+                _finish_alone(pb, g, search_iterations, deadline, clock, st, int(b))
             return st
         q = st.q[a]
         p, R, J, _ = pb.kinematics(q)
@@ -177,7 +190,7 @@ def run_batch(pb: IKProblem, g: IKGains, search_iterations: int, clock) -> Batch
             K, v = command(pb, g, q[gi], J[gi], e_p[gi], e_o_g, None if to_vector is None else to_vector[gi])
             theta = None
             if pb.method == "fi":
-                theta = integrate_theta(st.theta[c], K, g.gamma, g.dt)  # eq. (18), one stacked exact step
+                theta = integrate_theta(st.theta[c], K, st.gamma[c], g.dt)  # eq. (18), one stacked exact step
                 st.theta[c] = theta
             stalled = np.flatnonzero(st.stall[c] >= STALL_PATIENCE)
             if len(stalled):
@@ -187,6 +200,9 @@ def run_batch(pb: IKProblem, g: IKGains, search_iterations: int, clock) -> Batch
                 keep = np.ones(len(c), dtype=bool)
                 for j, k in enumerate(s):
                     why = stall_reason(bool(st.clipped[c[k]]), float(d.along_filtered[j]), float(outward[j]))
+                    stiffer = stiffen(pb, int(c[k]), why, float(st.gamma[c[k]]))
+                    if stiffer is not None:
+                        st.gamma[c[k]], why = stiffer, ""
                     if why:
                         ended[int(c[k])] = why
                         flat[int(c[k])] = d.joint_direction[j]
@@ -196,7 +212,29 @@ def run_batch(pb: IKProblem, g: IKGains, search_iterations: int, clock) -> Batch
                 c, K, v, theta = c[keep], K[keep], v[keep], None if theta is None else theta[keep]
             _step(pb, g, st, c, K, v, theta)
         for b, why in ended.items():
-            _end_search(pb, st, b, why, float(residual[np.searchsorted(a, b)]), g.max_step, flat.get(b))
+            _end_search(pb, st, b, why, float(residual[np.searchsorted(a, b)]), g, flat.get(b))
+
+
+def _finish_alone(pb: IKProblem, g: IKGains, search_iterations: int, deadline: float, clock, st, b: int) -> None:
+    """Run element b to its end on the single-robot path, from its state in the batch, and store the outcome."""
+    one = dataclasses.replace(
+        pb,
+        p_target=pb.p_target[b : b + 1],
+        quat_target=None if pb.quat_target is None else pb.quat_target[b : b + 1],
+        q0=pb.q0[b : b + 1],
+        batch=False,
+    )
+    es = ElementState(one, st.q[b], g.max_step, g.gamma)
+    for name in ("search_best", "last", "limit", "gamma", "best_r", "kicked", "iterations", "search"):
+        setattr(es, name, getattr(st, name)[b].item())  # Python scalars, as a single solve keeps them
+    es.steps, es.stall, es.clipped = int(st.steps[b]), int(st.stall[b]), bool(st.clipped[b])
+    es.q, es.theta, es.accepted = st.q[b].copy(), st.theta[b].copy(), st.accepted[b].copy()
+    es.best_q, es.best_theta = st.best_q[b].copy(), st.best_theta[b].copy()
+    es.kick, es.rim_stalls = st.kick[b], st.stalls[b]
+    run_single(one, g, search_iterations, deadline, clock, es)
+    st.reason[b], st.iterations[b], st.search[b] = es.reason, es.iterations, es.search
+    st.best_q[b] = es.best_q
+    st.best_theta[b] = 0.0 if es.best_theta is None else es.best_theta
 
 
 def _step(pb: IKProblem, g: IKGains, st: BatchState, c: np.ndarray, K, v, theta) -> None:
@@ -222,7 +260,7 @@ def _step(pb: IKProblem, g: IKGains, st: BatchState, c: np.ndarray, K, v, theta)
     st.steps[c] += 1
 
 
-def _end_search(pb: IKProblem, st: BatchState, b: int, why: str, residual: float, max_step: float, flat) -> None:
+def _end_search(pb: IKProblem, st: BatchState, b: int, why: str, residual: float, g: IKGains, flat) -> None:
     """Element b's search ended with diagnosis ``why`` ("" for none): conclude or restart."""
     reason, why = end_of_search(pb, b, why, residual, st.stalls[b])
     if reason:
@@ -233,6 +271,6 @@ def _end_search(pb: IKProblem, st: BatchState, b: int, why: str, residual: float
     if why == SINGULAR and not st.kicked[b]:
         st.kick[b] = kick_start(pb, st.accepted[b], flat)
     if st.search[b] <= len(pb.starts):
-        st.restart(b, pb, max_step)
+        st.restart(b, pb, g)
     else:
         st.reason[b] = st.best_reason[b] or MAX_ITERATIONS

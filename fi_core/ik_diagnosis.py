@@ -33,7 +33,7 @@ class Diagnosis:
 
     sigma_min: np.ndarray
     """(b,) smallest singular value of the task rows K."""
-    filtered_directions: np.ndarray
+    filtered_directions: np.ndarray | None
     """(b, m, m) unit task-space directions that are filtered, weakest first, zero rows padding."""
     along_filtered: np.ndarray
     """(b,) fraction of ‖e₊‖² in the filtered directions of K₊."""
@@ -42,7 +42,15 @@ class Diagnosis:
     first-order model sees as flat, which a search stalled at a singular configuration is kicked along."""
 
 
-def diagnose(K: np.ndarray, theta: np.ndarray | None, e: np.ndarray, m: int, method: str, gains: IKGains) -> Diagnosis:
+def diagnose(
+    K: np.ndarray,
+    theta: np.ndarray | None,
+    e: np.ndarray,
+    m: int,
+    method: str,
+    gains: IKGains,
+    with_directions: bool = False,
+) -> Diagnosis:
     """The filtered directions of b states (module docstring).
 
     Args:
@@ -52,8 +60,9 @@ def diagnose(K: np.ndarray, theta: np.ndarray | None, e: np.ndarray, m: int, met
         m: Task rows of K.
         method: "fi", "dls" or "pinv".
         gains: The solve's gains (DLS damping).
+        with_directions: Also the filtered task-space directions (else ``filtered_directions`` is None).
     """
-    U, s, _ = np.linalg.svd(K, full_matrices=True)
+    U, s, Vh = np.linalg.svd(K, full_matrices=True)
     m_e = K.shape[-2]
     sigma = np.zeros(K.shape[:-2] + (m_e,))
     sigma[..., : s.shape[-1]] = s
@@ -67,18 +76,21 @@ def diagnose(K: np.ndarray, theta: np.ndarray | None, e: np.ndarray, m: int, met
     weight = np.einsum("bij,bi->bj", U, e) ** 2  # (u_i^T e)^2
     total = np.sum(e * e, axis=-1)
     along = np.where(total > 0.0, np.sum(weight * filtered, axis=-1) / np.where(total > 0.0, total, 1.0), 0.0)
-    # Task-space directions: the task rows of the filtered u_i that lie mostly in them (a direction along the
-    # limit row is not one the task lacks), normalised, weakest (largest index) first.
-    task_part = U[:, :m, :]  # (b, m, m_e)
-    share = np.sum(task_part**2, axis=1)
-    keep = filtered & (share >= 0.5)
-    directions = np.zeros(K.shape[:-2] + (m, m))
-    for b, i in zip(*np.nonzero(keep[:, ::-1]), strict=True):
-        col = m_e - 1 - i
-        row = int(np.count_nonzero(np.any(directions[b] != 0.0, axis=1)))
-        if row < m:
-            directions[b, row] = task_part[b, :, col] / np.sqrt(share[b, col])
-    _, sigma_task, Vh_task = np.linalg.svd(K[:, :m, :])
-    k = sigma_task.shape[-1]
-    sigma_min = sigma_task[:, -1] if m <= K.shape[-1] else np.zeros(len(K))
-    return Diagnosis(sigma_min, directions, along, Vh_task[:, k - 1, :])
+    if m_e != m:  # the limit row is in K: sigma_min and v of the task rows alone
+        _, s, Vh = np.linalg.svd(K[:, :m, :])
+    k = s.shape[-1]
+    sigma_min = s[:, -1] if m <= K.shape[-1] else np.zeros(len(K))
+    directions = None
+    if with_directions:
+        # Task-space directions: the task rows of the filtered u_i that lie mostly in them (a direction along
+        # the limit row is not one the task lacks), normalised, weakest (largest index) first.
+        task_part = U[:, :m, :]  # (b, m, m_e)
+        share = np.sum(task_part**2, axis=1)
+        keep = filtered & (share >= 0.5)
+        directions = np.zeros(K.shape[:-2] + (m, m))
+        for b, i in zip(*np.nonzero(keep[:, ::-1]), strict=True):
+            col = m_e - 1 - i
+            row = int(np.count_nonzero(np.any(directions[b] != 0.0, axis=1)))
+            if row < m:
+                directions[b, row] = task_part[b, :, col] / np.sqrt(share[b, col])
+    return Diagnosis(sigma_min, directions, along, Vh[:, k - 1, :])

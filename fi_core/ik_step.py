@@ -24,6 +24,10 @@ KICK = 0.5
 """Joint step, rad, along the flat direction of a singular stall (``Diagnosis.joint_direction``) from which the
 next search starts: a saddle of the residual (an elbow stretched towards a target slightly nearer) is left,
 while the rim of the workspace draws the search back to the same residual."""
+STIFFEN = 100.0
+"""Factor on γ when a search stalls along filtered directions (see :func:`stiffen`)."""
+GAMMA_STIFFEST = 1e11
+"""Largest γ a search stiffens to, 1/(s m²) (γ dt = 1e8 m⁻² at the default dt: σ down to ~7e-5 inverted)."""
 OUTWARD = 0.9
 """Outwardness (:func:`outwardness`) from which a filtered stall is at the rim of the workspace."""
 
@@ -123,7 +127,7 @@ def finish(pb: IKProblem, g: IKGains, q: np.ndarray, theta: np.ndarray | None):
     if pb.method == "fi":
         start = np.zeros(K.shape[:1] + K.shape[:0:-1]) if theta is None else theta
         theta = integrate_theta(start, K, g.gamma, g.dt)
-    d = diagnose(K, theta, v, pb.m, pb.method, g)
+    d = diagnose(K, theta, v, pb.m, pb.method, g, with_directions=True)
     return q, np.linalg.norm(e_p, axis=-1), angle, d.sigma_min, d.filtered_directions
 
 
@@ -133,3 +137,17 @@ def kick_start(pb: IKProblem, q: np.ndarray, direction: np.ndarray) -> np.ndarra
     if pb.limits is not None:
         start = np.clip(start, pb.limits.lower, pb.limits.upper)
     return start
+
+
+def stiffen(pb: IKProblem, b: int, why: str, gamma: float) -> float | None:
+    """The stiffer γ with which a search stalled along filtered directions goes on, or None to end it.
+
+    A stall near a singular target is the FI doing its job, filtering the weak direction that the last
+    digits of the solution need: γ × ``STIFFEN`` lowers the filter's cut-off σ ~ 1/sqrt(2 γ dt) tenfold,
+    up to ``GAMMA_STIFFEST``. Not for the baselines, a joint-limit stall, or a target beyond reach.
+    """
+    if pb.method != "fi" or why not in (SINGULAR, OUT_OF_REACH) or gamma * STIFFEN > GAMMA_STIFFEST:
+        return None
+    if float(np.linalg.norm(pb.p_target[b] - pb.shoulder)) > pb.reach:
+        return None
+    return gamma * STIFFEN

@@ -24,26 +24,13 @@ from collections.abc import Callable
 
 import numpy as np
 
-from fi_core.control import dls_control, pinv_control
 from fi_core.exceptions import InvalidParameterError
-from fi_core.filtered_inverse import integrate_scalar_single
 from fi_core.ik_batch import run_batch
-from fi_core.ik_diagnosis import diagnose
 from fi_core.ik_gains import IKGains
 from fi_core.ik_problem import IKProblem, build_problem
-from fi_core.ik_result import CONVERGED, MAX_ITERATIONS, SINGULAR, TIME_BUDGET, IKResult
-from fi_core.ik_step import (
-    _RUNNING,
-    STALL_PATIENCE,
-    STALL_PROGRESS,
-    end_of_search,
-    finish,
-    kick_start,
-    outwardness,
-    stall_reason,
-)
-from fi_core.joint_limits import objective_unchecked
-from fi_core.quaternion import signed_error_floats
+from fi_core.ik_result import CONVERGED, MAX_ITERATIONS, IKResult
+from fi_core.ik_single import ElementState, run_single
+from fi_core.ik_step import finish
 
 
 def solve_ik(
@@ -128,117 +115,10 @@ def solve_ik(
 
 # ---------------------------------------------------------------------- one target
 def _solve_single(pb: IKProblem, g: IKGains, search_iterations: int, clock) -> IKResult:
-    chain, kin = pb.chain, pb.kinematics.single
-    n, m = chain.n_dof, pb.m
-    pose = pb.task == "pose"
-    p_d = pb.p_target[0]
-    quat_d = pb.quat_target[0] if pose else None
-    scale_p, scale_o = g.lambda_p * g.dt, g.lambda_o * g.dt
-    limits = pb.limits
-    all_joints = np.arange(n)
-    m_e = m + (limits is not None)
     deadline = math.inf if pb.time_budget is None else clock() + pb.time_budget
-    fi, method = pb.method == "fi", pb.method
-    iterations, rim_stalls = 0, []
-    best_r, best_q, best_theta, best_reason = math.inf, pb.q0[0], None, _RUNNING
-    reason = _RUNNING
-    search = 0
-    kick = None  # the start of the next search after a singular stall
-    for search in range(1, len(pb.starts) + 2):
-        if search == 1:
-            q = pb.q0[0].copy()
-        else:
-            q = pb.starts[search - 2].copy() if kick is None else kick
-        kicked, kick = kick is not None, None
-        theta = np.zeros((n, m_e))
-        search_best, stall, clipped, steps = math.inf, 0, False, 0
-        limit, last, accepted = g.max_step, math.inf, q
-        search_reason = _RUNNING
-        while True:
-            p, R, J, _ = kin(q)
-            e_p = p_d - p
-            pos_err = math.sqrt(e_p.dot(e_p))
-            if pose:
-                quat, e_o = signed_error_floats(quat_d, R)
-                s = math.sqrt(e_o[0] * e_o[0] + e_o[1] * e_o[1] + e_o[2] * e_o[2])
-                w = quat[0] * quat_d[0] + quat[1] * quat_d[1] + quat[2] * quat_d[2] + quat[3] * quat_d[3]
-                angle = 2.0 * math.atan2(s, w)
-                to_vector = angle / s if s > 1e-300 else 2.0
-            else:
-                angle = 0.0
-            residual = math.sqrt(pos_err * pos_err + angle * angle)
-            if residual < best_r:
-                best_r, best_q, best_theta, best_reason = residual, q, theta, _RUNNING
-            if pos_err <= pb.tol_position and angle <= pb.tol_orientation:
-                return _finish_single(pb, g, q, theta, CONVERGED, iterations, search)
-            if iterations >= pb.max_iterations:
-                reason = MAX_ITERATIONS
-                break
-            if clock() > deadline:
-                reason = TIME_BUDGET
-                break
-            if steps >= search_iterations:
-                break
-            if residual > last:  # a trust region: the step raised the residual, so undo it and halve the next
-                q, limit = accepted, 0.5 * limit
-                stall, iterations, steps = stall + 1, iterations + 1, steps + 1
-                continue
-            if residual < last:  # (equal: the undone step's q evaluated again)
-                limit = min(g.max_step, 2.0 * limit)
-            last, accepted = residual, q
-            if residual < (1.0 - STALL_PROGRESS) * search_best:
-                search_best, stall = residual, 0
-            else:
-                stall += 1
-            if pose:
-                K = J
-                v = np.concatenate((e_p * scale_p, np.multiply(e_o, to_vector * scale_o)))
-            else:
-                K = J[:3]
-                v = e_p * scale_p
-            if limits is not None:
-                f, K_l = objective_unchecked(limits, q, all_joints)
-                K = np.vstack((K, K_l))  # eq. (23)
-                v = np.append(v, -f)  # eq. (25): the whole objective in one step
-            if fi:
-                theta = integrate_scalar_single(theta, K, g.gamma, g.dt, "composite", "auto")  # eq. (18)
-            if stall >= STALL_PATIENCE:
-                d = diagnose(K[None], theta[None], v[None], m, method, g)
-                along = float(d.along_filtered[0])
-                outward = float(outwardness(pb, p, e_p, np.array(residual)))
-                search_reason = stall_reason(clipped, along, outward)
-                if search_reason:
-                    break
-                stall = 0
-            if fi:
-                dq = theta.dot(v.dot(K).dot(theta))  # eq. (21): dt Theta Theta^T K^T Lambda e
-            elif method == "dls":
-                dq = dls_control(K, v, g.dls_delta, g.dls_w0)
-            else:
-                dq = pinv_control(K, v)
-            largest = float(np.abs(dq).max())
-            if largest > limit:
-                dq *= limit / largest
-            q = q + dq
-            if limits is not None:
-                moved = q
-                q = np.clip(q, limits.lower, limits.upper)
-                clipped = bool((q != moved).any())
-            iterations += 1
-            steps += 1
-        if reason:  # a budget ran out
-            break
-        if search_reason:
-            reason, why = end_of_search(pb, 0, search_reason, residual, rim_stalls)
-            if reason:
-                break
-            if why == SINGULAR and not kicked:
-                kick = kick_start(pb, q, d.joint_direction[0])
-            if residual <= best_r:
-                best_reason = why
-    if not reason:
-        reason = best_reason or MAX_ITERATIONS
-    return _finish_single(pb, g, best_q, best_theta, reason, iterations, search)
+    st = ElementState(pb, pb.q0[0], g.max_step, g.gamma)
+    run_single(pb, g, search_iterations, deadline, clock, st)
+    return _finish_single(pb, g, st.best_q, st.best_theta, st.reason, st.iterations, st.search)
 
 
 def _finish_single(pb: IKProblem, g: IKGains, q, theta, reason: str, iterations: int, searches: int) -> IKResult:

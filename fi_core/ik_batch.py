@@ -76,6 +76,8 @@ class BatchState:
     """(B,) residual at the last accepted q."""
     accepted: np.ndarray = field(init=False)
     """(B, n) the last accepted q."""
+    undone: np.ndarray = field(init=False)
+    """(B,) the last step was undone: q is the accepted one again."""
     kick: list = field(init=False)
     """Per element, the start of its next search after a singular stall (None: the next seeded start)."""
     kicked: np.ndarray = field(init=False)
@@ -93,6 +95,7 @@ class BatchState:
         self.gamma = np.zeros(B)
         self.last = np.full(B, math.inf)
         self.accepted = self.q.copy()
+        self.undone = np.zeros(B, dtype=bool)
         self.stalls = [[] for _ in range(B)]
         self.kick = [None] * B
         self.kicked = np.zeros(B, dtype=bool)
@@ -106,7 +109,7 @@ class BatchState:
         self.theta[b] = 0.0
         self.steps[b] = self.stall[b] = 0
         self.search_best[b] = math.inf
-        self.clipped[b] = False
+        self.clipped[b] = self.undone[b] = False
         self.limit[b], self.last[b], self.gamma[b] = g.max_step, math.inf, g.gamma
 
 
@@ -172,16 +175,18 @@ def run_batch(pb: IKProblem, g: IKGains, search_iterations: int, clock) -> Batch
         gi = np.flatnonzero(going)  # positions in a
         c = a[gi]
         r = residual[gi]
-        rejected = r > st.last[c]
+        rejected = (r > st.last[c]) & ~st.undone[c]
         if rejected.any():
             k = c[rejected]
             st.q[k], st.limit[k] = st.accepted[k], 0.5 * st.limit[k]
             st.stall[k] += 1
             st.iterations[k] += 1
             st.steps[k] += 1
+            st.undone[k] = True
             gi, c, r = gi[~rejected], c[~rejected], r[~rejected]
-        st.limit[c] = np.where(r < st.last[c], np.minimum(g.max_step, 2.0 * st.limit[c]), st.limit[c])
-        st.last[c], st.accepted[c] = r, q[gi]
+        grow = (r < st.last[c]) & ~st.undone[c]  # after an undo the residual is not compared (see ik_single)
+        st.limit[c] = np.where(grow, np.minimum(g.max_step, 2.0 * st.limit[c]), st.limit[c])
+        st.last[c], st.accepted[c], st.undone[c] = r, q[gi], False
         if len(c):
             progress = r < (1.0 - STALL_PROGRESS) * st.search_best[c]
             st.search_best[c] = np.where(progress, r, st.search_best[c])
@@ -200,7 +205,7 @@ def run_batch(pb: IKProblem, g: IKGains, search_iterations: int, clock) -> Batch
                 keep = np.ones(len(c), dtype=bool)
                 for j, k in enumerate(s):
                     why = stall_reason(bool(st.clipped[c[k]]), float(d.along_filtered[j]), float(outward[j]))
-                    stiffer = stiffen(pb, int(c[k]), why, float(st.gamma[c[k]]))
+                    stiffer = stiffen(pb, int(c[k]), why, float(st.gamma[c[k]]), float(r[k]))
                     if stiffer is not None:
                         st.gamma[c[k]], why = stiffer, ""
                     if why:
@@ -225,7 +230,7 @@ def _finish_alone(pb: IKProblem, g: IKGains, search_iterations: int, deadline: f
         batch=False,
     )
     es = ElementState(one, st.q[b], g.max_step, g.gamma)
-    for name in ("search_best", "last", "limit", "gamma", "best_r", "kicked", "iterations", "search"):
+    for name in ("search_best", "last", "limit", "gamma", "best_r", "kicked", "undone", "iterations", "search"):
         setattr(es, name, getattr(st, name)[b].item())  # Python scalars, as a single solve keeps them
     es.steps, es.stall, es.clipped = int(st.steps[b]), int(st.stall[b]), bool(st.clipped[b])
     es.q, es.theta, es.accepted = st.q[b].copy(), st.theta[b].copy(), st.accepted[b].copy()

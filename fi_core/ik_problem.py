@@ -7,6 +7,7 @@ nothing here runs inside the solver's loop.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,6 +72,19 @@ def _count(name: str, value, low: int) -> int:
     return int(value)
 
 
+def _rigid(T: np.ndarray) -> np.ndarray:
+    """(B,) whether each (B, 4, 4) T is a rigid transform (within ``RIGID_TOL``)."""
+    R = T[:, :3, :3]
+    if len(T) == 1:  # one target: the determinant on floats (np.linalg.det costs more than the whole check)
+        (a, b, c), (d, e, f), (g, h, i) = R[0].tolist()
+        det = np.array([a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)])
+    else:
+        det = np.linalg.det(R)
+    orthogonal = np.abs(R @ R.transpose(0, 2, 1) - np.eye(3)).max(axis=(1, 2)) <= RIGID_TOL
+    bottom = np.abs(T[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1) <= RIGID_TOL
+    return orthogonal & bottom & (det > 0.0)
+
+
 def _targets(task: str, target) -> tuple[np.ndarray, np.ndarray | None, bool]:
     if task == "position":
         arr = check_array("target", target, (3,))
@@ -81,10 +95,7 @@ def _targets(task: str, target) -> tuple[np.ndarray, np.ndarray | None, bool]:
     if arr.ndim > 3:
         raise ShapeError("target", arr.shape, "(4, 4) or (B, 4, 4) for the pose task")
     T = arr.reshape(-1, 4, 4)
-    R = T[:, :3, :3]
-    orthogonal = np.abs(R @ R.transpose(0, 2, 1) - np.eye(3)).max(axis=(1, 2)) <= RIGID_TOL
-    bottom = np.abs(T[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1) <= RIGID_TOL
-    good = orthogonal & bottom & (np.linalg.det(R) > 0.0)
+    good = _rigid(T)
     if not good.all():
         bad = int(np.flatnonzero(~good)[0])
         name = f"target[{bad}]" if arr.ndim == 3 else "target"
@@ -93,7 +104,8 @@ def _targets(task: str, target) -> tuple[np.ndarray, np.ndarray | None, bool]:
             T[bad],
             f"a rigid transform: a rotation (R Rᵀ = I within {RIGID_TOL:g}, det R = +1) and last row 0 0 0 1",
         )
-    return T[:, :3, 3].copy(), quaternion.from_matrix(R).reshape(-1, 4), arr.ndim == 3
+    quat = quaternion.from_matrix(T[0, :3, :3])[None] if len(T) == 1 else quaternion.from_matrix(T[:, :3, :3])
+    return T[:, :3, 3].copy(), quat, arr.ndim == 3
 
 
 def _tolerances(tol) -> tuple[float, float]:
@@ -152,7 +164,7 @@ def build_problem(
     point = np.zeros(3) if ee_point is None else check_array("ee_point", ee_point, (3,))
     if point.shape != (3,):
         raise ShapeError("ee_point", point.shape, "(3,)")
-    kinematics = PointKinematics(chain, link, point)
+    kinematics, shoulder, reach = _point_constants(chain, link, point)
     p_target, quat_target, batch = _targets(task, target)
     B, n = p_target.shape[0], chain.n_dof
     limits = _limits(chain, joint_limits)
@@ -169,7 +181,7 @@ def build_problem(
         time_budget = check_scalar("time_budget", time_budget, low=0.0, low_inclusive=False)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InvalidParameterError("seed", seed, "a non-negative integer")
-    starts = np.random.default_rng(int(seed)).uniform(lower, upper, (searches - 1, n))
+    starts = _starts(int(seed), searches, lower, upper)
     return IKProblem(
         chain=chain,
         kinematics=kinematics,
@@ -185,9 +197,40 @@ def build_problem(
         starts=starts,
         max_iterations=_count("max_iterations", max_iterations, 1),
         time_budget=time_budget,
-        shoulder=chain.forward(np.zeros(n)).T_world_joint[0, :3, 3].copy(),
-        reach=reach_bound(kinematics),
+        shoulder=shoulder,
+        reach=reach,
     )
+
+
+# Per chain, what a solve needs of its controlled point, built once (a solve is often a few hundred µs).
+_POINTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_STARTS: dict = {}
+_MAX_STARTS = 64
+
+
+def _point_constants(chain: Chain, link: int, point: np.ndarray) -> tuple[PointKinematics, np.ndarray, float]:
+    """``(kinematics, shoulder, reach)`` of a point of a chain (cached per chain, link and point)."""
+    per_chain = _POINTS.setdefault(chain, {})
+    key = (link, point.tobytes())
+    found = per_chain.get(key)
+    if found is None:
+        kinematics = PointKinematics(chain, link, point)
+        shoulder = chain.forward(np.zeros(chain.n_dof)).T_world_joint[0, :3, 3].copy()
+        shoulder.setflags(write=False)
+        found = per_chain[key] = (kinematics, shoulder, reach_bound(kinematics))
+    return found
+
+
+def _starts(seed: int, searches: int, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """(searches - 1, n) seeded uniform starts within [lower, upper] (cached, read-only)."""
+    key = (seed, searches, lower.tobytes(), upper.tobytes())
+    found = _STARTS.get(key)
+    if found is None:
+        if len(_STARTS) >= _MAX_STARTS:
+            _STARTS.clear()
+        found = _STARTS[key] = np.random.default_rng(seed).uniform(lower, upper, (searches - 1, len(lower)))
+        found.setflags(write=False)
+    return found
 
 
 def reach_bound(kinematics: PointKinematics) -> float:

@@ -36,7 +36,7 @@ class ElementState:
 
     __slots__ = (
         *("accepted", "best_q", "best_r", "best_reason", "best_theta", "clipped", "iterations", "kick", "kicked"),
-        *("gamma", "last", "limit", "q", "reason", "rim_stalls", "search", "search_best", "stall", "steps"),
+        *("gamma", "last", "limit", "undone", "q", "reason", "rim_stalls", "search", "search_best", "stall", "steps"),
         "theta",
     )
 
@@ -57,6 +57,7 @@ class ElementState:
         self.steps = self.stall = 0  # updates in this search; iterations without progress
         self.search_best = self.last = math.inf  # best residual of the search; residual at the accepted q
         self.accepted = self.q  # the last accepted q (trust region)
+        self.undone = False  # the last step was undone: q is the accepted one again
         self.limit = max_step  # trust region: the largest joint step of the next iteration
         self.clipped = False  # the last step was clamped at a joint limit
         self.gamma = gamma  # the search's FI gain (ik_step.stiffen)
@@ -89,32 +90,55 @@ def end_search(pb: IKProblem, st: ElementState, why: str, residual: float, flat,
         st.reason = st.best_reason or MAX_ITERATIONS
 
 
+def single_command(pb: IKProblem, g: IKGains, q: np.ndarray):
+    """``(p, e_p, pos_err, angle, K₊, v₊ dt)`` of element 0 at one configuration q (n,) (eqs. 11, 23, 25, 34).
+
+    The errors are in m and rad; v₊ dt is ``[Λ_p dt e_p; Λ_o dt angle axis]`` (and ``-f_l`` on the limit row).
+    """
+    p, R, J, _ = pb.kinematics.single(q)
+    e_p = pb.p_target[0] - p
+    pos_err = math.sqrt(e_p.dot(e_p))
+    scale_p = g.lambda_p * g.dt
+    if pb.task == "pose":
+        quat_d = pb.quat_target[0]
+        quat, e_o = signed_error_floats(quat_d, R)  # eq. (34), the short way round
+        s = math.sqrt(e_o[0] * e_o[0] + e_o[1] * e_o[1] + e_o[2] * e_o[2])
+        w = quat[0] * quat_d[0] + quat[1] * quat_d[1] + quat[2] * quat_d[2] + quat[3] * quat_d[3]
+        angle = 2.0 * math.atan2(s, w)  # |e_o| = sin(angle / 2)
+        to_vector = angle / s if s > 1e-300 else 2.0
+        K = J
+        v = np.concatenate((e_p * scale_p, np.multiply(e_o, to_vector * g.lambda_o * g.dt)))
+    else:
+        angle = 0.0
+        K = J[:3]
+        v = e_p * scale_p
+    if pb.limits is not None:
+        f, K_l = objective_unchecked(pb.limits, q, np.arange(len(q)))
+        K = np.vstack((K, K_l))  # eq. (23)
+        v = np.append(v, -f)  # eq. (25): the whole objective in one step
+    return p, e_p, pos_err, angle, K, v
+
+
+def finish_single(pb: IKProblem, g: IKGains, q: np.ndarray, theta: np.ndarray | None):
+    """``(position error, angle, σ_min, filtered directions (m, m))`` at the returned q, with its Θ."""
+    _, _, pos_err, angle, K, v = single_command(pb, g, q)
+    if pb.method == "fi":
+        theta = np.zeros(K.shape[::-1]) if theta is None else theta
+        theta = integrate_scalar_single(theta, K, g.gamma, g.dt, "composite", "auto")
+    d = diagnose(K[None], None if theta is None else theta[None], v[None], pb.m, pb.method, g, with_directions=True)
+    return pos_err, angle, float(d.sigma_min[0]), d.filtered_directions[0]
+
+
 def run_single(pb: IKProblem, g: IKGains, search_iterations: int, deadline: float, clock, st: ElementState) -> None:
     """Iterate element 0 of ``pb`` from ``st`` until it ends (``st.reason`` set); ``deadline`` on ``clock``."""
-    kin = pb.kinematics.single
-    pose = pb.task == "pose"
-    p_d = pb.p_target[0]
-    quat_d = pb.quat_target[0] if pose else None
-    scale_p, scale_o = g.lambda_p * g.dt, g.lambda_o * g.dt
-    limits = pb.limits
-    all_joints = np.arange(pb.chain.n_dof)
     m, method = pb.m, pb.method
     fi = method == "fi"
     tol_p, tol_o = pb.tol_position, pb.tol_orientation
+    limits = pb.limits
     q, theta, limit, last, stall, clipped = st.q, st.theta, st.limit, st.last, st.stall, st.clipped
     gamma = st.gamma
     while True:
-        p, R, J, _ = kin(q)
-        e_p = p_d - p
-        pos_err = math.sqrt(e_p.dot(e_p))
-        if pose:
-            quat, e_o = signed_error_floats(quat_d, R)
-            s = math.sqrt(e_o[0] * e_o[0] + e_o[1] * e_o[1] + e_o[2] * e_o[2])
-            w = quat[0] * quat_d[0] + quat[1] * quat_d[1] + quat[2] * quat_d[2] + quat[3] * quat_d[3]
-            angle = 2.0 * math.atan2(s, w)
-            to_vector = angle / s if s > 1e-300 else 2.0
-        else:
-            angle = 0.0
+        p, e_p, pos_err, angle, K, v = single_command(pb, g, q)
         residual = math.sqrt(pos_err * pos_err + angle * angle)
         if residual < st.best_r:
             st.best_r, st.best_q, st.best_theta, st.best_reason = residual, q, theta, ""
@@ -131,30 +155,23 @@ def run_single(pb: IKProblem, g: IKGains, search_iterations: int, deadline: floa
         if st.steps >= search_iterations:
             st.accepted = q
             end_search(pb, st, "", residual, None, g)
-        elif residual > last:  # a trust region: the step raised the residual, so undo it and halve the next
-            q, limit = st.accepted, 0.5 * limit
+        elif residual > last and not st.undone:  # a trust region: the step raised the residual: undo it,
+            q, limit = st.accepted, 0.5 * limit  # and halve the next
             stall += 1
             st.iterations += 1
             st.steps += 1
+            st.undone = True
             continue
         else:
-            if residual < last:  # (equal: the undone step's q evaluated again)
+            # After an undo this is the accepted q again; its residual is not compared (a batch may evaluate it
+            # in another batch composition, a few ulps off).
+            if residual < last and not st.undone:
                 limit = min(g.max_step, 2.0 * limit)
-            last, st.accepted = residual, q
+            last, st.accepted, st.undone = residual, q, False
             if residual < (1.0 - STALL_PROGRESS) * st.search_best:
                 st.search_best, stall = residual, 0
             else:
                 stall += 1
-            if pose:
-                K = J
-                v = np.concatenate((e_p * scale_p, np.multiply(e_o, to_vector * scale_o)))
-            else:
-                K = J[:3]
-                v = e_p * scale_p
-            if limits is not None:
-                f, K_l = objective_unchecked(limits, q, all_joints)
-                K = np.vstack((K, K_l))  # eq. (23)
-                v = np.append(v, -f)  # eq. (25): the whole objective in one step
             if fi:
                 theta = integrate_scalar_single(theta, K, gamma, g.dt, "composite", "auto")  # eq. (18)
             if stall >= STALL_PATIENCE:
@@ -162,7 +179,7 @@ def run_single(pb: IKProblem, g: IKGains, search_iterations: int, deadline: floa
                 outward = float(outwardness(pb, p, e_p, np.array(residual)))
                 why = stall_reason(clipped, float(d.along_filtered[0]), outward)
                 flat = d.joint_direction[0]
-                stiffer = stiffen(pb, 0, why, gamma)
+                stiffer = stiffen(pb, 0, why, gamma, residual)
                 if stiffer is not None:
                     gamma, why = stiffer, ""
                 if not why:

@@ -28,6 +28,9 @@ STIFFEN = 100.0
 """Factor on γ when a search stalls along filtered directions (see :func:`stiffen`)."""
 GAMMA_STIFFEST = 1e11
 """Largest γ a search stiffens to, 1/(s m²) (γ dt = 1e8 m⁻² at the default dt: σ down to ~7e-5 inverted)."""
+STIFFEN_BELOW = 1e-3
+"""Residual (m and rad) below which a filtered stall stiffens rather than ends: the last digits of a
+near-singular target, not the rim of the workspace (where inverting the weak direction only stalls)."""
 OUTWARD = 0.9
 """Outwardness (:func:`outwardness`) from which a filtered stall is at the rim of the workspace."""
 
@@ -139,14 +142,17 @@ def kick_start(pb: IKProblem, q: np.ndarray, direction: np.ndarray) -> np.ndarra
     return start
 
 
-def stiffen(pb: IKProblem, b: int, why: str, gamma: float) -> float | None:
+def stiffen(pb: IKProblem, b: int, why: str, gamma: float, residual: float) -> float | None:
     """The stiffer γ with which a search stalled along filtered directions goes on, or None to end it.
 
     A stall near a singular target is the FI doing its job, filtering the weak direction that the last
     digits of the solution need: γ × ``STIFFEN`` lowers the filter's cut-off σ ~ 1/sqrt(2 γ dt) tenfold,
-    up to ``GAMMA_STIFFEST``. Not for the baselines, a joint-limit stall, or a target beyond reach.
+    up to ``GAMMA_STIFFEST``; only below ``STIFFEN_BELOW``. Not for the baselines, a joint-limit stall, or a
+    target beyond reach.
     """
     if pb.method != "fi" or why not in (SINGULAR, OUT_OF_REACH) or gamma * STIFFEN > GAMMA_STIFFEST:
+        return None
+    if residual >= STIFFEN_BELOW:
         return None
     if float(np.linalg.norm(pb.p_target[b] - pb.shoulder)) > pb.reach:
         return None

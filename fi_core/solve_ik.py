@@ -29,7 +29,7 @@ from fi_core.ik_batch import run_batch
 from fi_core.ik_gains import IKGains
 from fi_core.ik_problem import IKProblem, build_problem
 from fi_core.ik_result import CONVERGED, MAX_ITERATIONS, IKResult
-from fi_core.ik_single import ElementState, run_single
+from fi_core.ik_single import ElementState, finish_single, run_single
 from fi_core.ik_step import finish
 
 
@@ -122,23 +122,21 @@ def _solve_single(pb: IKProblem, g: IKGains, search_iterations: int, clock) -> I
 
 
 def _finish_single(pb: IKProblem, g: IKGains, q, theta, reason: str, iterations: int, searches: int) -> IKResult:
-    batch = finish(pb, g, q[None], None if theta is None else theta[None])
-    q_out, pos_err, ang_err, sigma_min, directions = batch
-    success = bool(pos_err[0] <= pb.tol_position and ang_err[0] <= pb.tol_orientation)
+    pos_err, angle, sigma_min, directions = finish_single(pb, g, q, theta)
+    success = pos_err <= pb.tol_position and angle <= pb.tol_orientation
     return IKResult(
-        q=q_out[0],
+        q=q.copy(),
         success=success,
         reason=CONVERGED if success else (reason if reason != CONVERGED else MAX_ITERATIONS),
         iterations=int(iterations),
         searches=int(searches),
-        position_error=float(pos_err[0]),
-        orientation_error=float(ang_err[0]),
-        sigma_min=float(sigma_min[0]),
-        filtered_directions=directions[0],
+        position_error=pos_err,
+        orientation_error=angle,
+        sigma_min=sigma_min,
+        filtered_directions=directions,
     )
 
 
-# ---------------------------------------------------------------------- a batch of targets
 def _solve_batch(pb: IKProblem, g: IKGains, search_iterations: int, clock) -> IKResult:
     state = run_batch(pb, g, search_iterations, clock)
     q_out, pos_err, ang_err, sigma_min, directions = finish(pb, g, state.best_q, state.best_theta)

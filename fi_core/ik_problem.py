@@ -86,14 +86,19 @@ def _rigid(T: np.ndarray) -> np.ndarray:
 
 
 def _targets(task: str, target) -> tuple[np.ndarray, np.ndarray | None, bool]:
+    trailing, expected = (
+        ((3,), "(3,) or (B, 3) for the position task")
+        if task == "position"
+        else ((4, 4), "(4, 4) or (B, 4, 4) for the pose task")
+    )
+    try:
+        arr = check_array("target", target, trailing)
+    except ShapeError as err:
+        raise ShapeError("target", err.shape, expected) from None
+    if arr.ndim > len(trailing) + 1:
+        raise ShapeError("target", arr.shape, expected)
     if task == "position":
-        arr = check_array("target", target, (3,))
-        if arr.ndim > 2:
-            raise ShapeError("target", arr.shape, "(3,) or (B, 3) for the position task")
         return arr.reshape(-1, 3), None, arr.ndim == 2
-    arr = check_array("target", target, (4, 4))
-    if arr.ndim > 3:
-        raise ShapeError("target", arr.shape, "(4, 4) or (B, 4, 4) for the pose task")
     T = arr.reshape(-1, 4, 4)
     good = _rigid(T)
     if not good.all():

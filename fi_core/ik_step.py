@@ -16,7 +16,7 @@ from fi_core.ik_result import JOINT_LIMIT, OUT_OF_REACH, REACH_AGREEMENT, SINGUL
 from fi_core.joint_limits import objective_unchecked
 from fi_core.quaternion import from_matrix, orientation_error
 
-STALL_PROGRESS = 0.01
+STALL_PROGRESS = 1e-3
 """Relative decrease of the residual that counts as progress."""
 STALL_PATIENCE = 6
 """Iterations without progress after which a search is diagnosed."""
@@ -157,3 +157,12 @@ def stiffen(pb: IKProblem, b: int, why: str, gamma: float, residual: float) -> f
     if float(np.linalg.norm(pb.p_target[b] - pb.shoulder)) > pb.reach:
         return None
     return gamma * STIFFEN
+
+
+def wrap_into_limits(chain, q: np.ndarray) -> np.ndarray:
+    """(..., n) q with every revolute joint outside the chain's limits turned by a multiple of 2π into them,
+    when one fits (the same pose: the returned solution reads within the URDF's range)."""
+    two_pi = 2.0 * np.pi
+    shifted = q + two_pi * np.ceil((chain.lower - q) / two_pi)  # the smallest equivalent >= lower
+    fits = (chain._revolute > 0.0) & ((q < chain.lower) | (q > chain.upper)) & (shifted <= chain.upper)
+    return np.where(fits, shifted, q)

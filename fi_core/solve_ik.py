@@ -30,7 +30,7 @@ from fi_core.ik_gains import IKGains
 from fi_core.ik_problem import IKProblem, build_problem
 from fi_core.ik_result import CONVERGED, MAX_ITERATIONS, IKResult
 from fi_core.ik_single import ElementState, finish_single, run_single
-from fi_core.ik_step import finish
+from fi_core.ik_step import finish, wrap_into_limits
 
 
 def solve_ik(
@@ -122,10 +122,11 @@ def _solve_single(pb: IKProblem, g: IKGains, search_iterations: int, clock) -> I
 
 
 def _finish_single(pb: IKProblem, g: IKGains, q, theta, reason: str, iterations: int, searches: int) -> IKResult:
+    q = wrap_into_limits(pb.chain, q)
     pos_err, angle, sigma_min, directions = finish_single(pb, g, q, theta)
     success = pos_err <= pb.tol_position and angle <= pb.tol_orientation
     return IKResult(
-        q=q.copy(),
+        q=q,
         success=success,
         reason=CONVERGED if success else (reason if reason != CONVERGED else MAX_ITERATIONS),
         iterations=int(iterations),
@@ -139,7 +140,9 @@ def _finish_single(pb: IKProblem, g: IKGains, q, theta, reason: str, iterations:
 
 def _solve_batch(pb: IKProblem, g: IKGains, search_iterations: int, clock) -> IKResult:
     state = run_batch(pb, g, search_iterations, clock)
-    q_out, pos_err, ang_err, sigma_min, directions = finish(pb, g, state.best_q, state.best_theta)
+    q_out, pos_err, ang_err, sigma_min, directions = finish(
+        pb, g, wrap_into_limits(pb.chain, state.best_q), state.best_theta
+    )
     success = (pos_err <= pb.tol_position) & (ang_err <= pb.tol_orientation)
     reason = np.where(success, CONVERGED, np.where(state.reason == CONVERGED, MAX_ITERATIONS, state.reason))
     return IKResult(

@@ -12,7 +12,9 @@ For the UR5, the Panda and the Puma 560, from ``q_default``, to max(‖e_p‖ m,
 * unreachable: positions beyond the chain's provable reach (``fi_core.ik_problem.reach_bound``, 1.05 to
   1.5 times it from the first joint's origin), random orientations.
 
-Each target is solved by every solver in turn (A B C per target), so a burst of load hits them alike.
+Each target is solved by every solver in turn (A B C per target), so a burst of load hits them alike, and
+times are CPU time of this process (``time.process_time``): on a shared machine the wall clock mostly
+measures the other processes.
 Success is recomputed with fi-demo's FK for every solver (and a solver's own claim of success on a target
 it did not reach is counted as dishonest). "Honest" on the unreachable set: the solver did not claim
 success. "max |q - q0|" is the largest joint displacement from the start to a returned solution. Then the
@@ -30,6 +32,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import argparse  # after the thread settings on purpose
+import math
 import statistics
 import sys
 import time
@@ -138,9 +141,9 @@ class Outcome:
 
 def fi_demo_solver(robot: robots.RobotModel, method: str) -> Callable[[np.ndarray], Outcome]:
     def solve(T: np.ndarray) -> Outcome:
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         result = fc.solve_ik(robot.chain, T, robot.q_default, method=method, tol=TOL)
-        seconds = time.perf_counter() - t0
+        seconds = time.process_time() - t0
         return Outcome(result.q, bool(result.success), seconds, str(result.reason))
 
     return solve
@@ -148,9 +151,9 @@ def fi_demo_solver(robot: robots.RobotModel, method: str) -> Callable[[np.ndarra
 
 def rtb_solver(robot: robots.RobotModel, kin: pm.RtbKinematics) -> Callable[[np.ndarray], Outcome]:
     def solve(T: np.ndarray) -> Outcome:
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         result = pm.rtb_ik(kin, robot, T, TOL)
-        return Outcome(result.q, result.converged, time.perf_counter() - t0)
+        return Outcome(result.q, result.converged, time.process_time() - t0)
 
     return solve
 
@@ -160,9 +163,9 @@ def pink_solver(robot, pink, pin, kin: pm.PinocchioKinematics) -> Callable[[np.n
         def error(T_now: np.ndarray) -> float:
             return pm.pose_error(T, T_now[:3, 3], T_now[:3, :3])
 
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         result = pm.pink_ik(pink, pin, kin, robot, T, error, TOL)
-        return Outcome(result.q, result.converged, time.perf_counter() - t0)
+        return Outcome(result.q, result.converged, time.process_time() - t0)
 
     return solve
 
@@ -171,7 +174,7 @@ def pinocchio_dls_solver(robot: robots.RobotModel, pin, kin: pm.PinocchioKinemat
     """The hand-written loop: Pinocchio FK + Jacobian, log3 error, constant-damping DLS, 1 rad step cap."""
 
     def solve(T: np.ndarray) -> Outcome:
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         R_t, p_t = T[:3, :3], T[:3, 3]
         q = np.array(robot.q_default, dtype=float)
         converged = False
@@ -185,7 +188,7 @@ def pinocchio_dls_solver(robot: robots.RobotModel, pin, kin: pm.PinocchioKinemat
             dq = J.T @ np.linalg.solve(J @ J.T + DLS_DAMPING * np.eye(6), e)
             largest = np.abs(dq).max()
             q = q + (dq if largest <= 1.0 else dq / largest)
-        return Outcome(q, converged, time.perf_counter() - t0)
+        return Outcome(q, converged, time.process_time() - t0)
 
     return solve
 
@@ -239,13 +242,18 @@ def run_robot(robot: robots.RobotModel, targets: Targets, solvers: dict[str, Cal
     for kind in ("reachable", "singular", "unreachable"):
         for T in getattr(targets, kind):
             for name, solve in solvers.items():
-                out = solve(T)
+                try:
+                    out = solve(T)
+                except Exception:  # a peer that raises (pink's NoSolutionFound) failed this target; ours must not
+                    if name.startswith("fi-demo"):
+                        raise
+                    out = Outcome(np.array(robot.q_default), False, math.nan)
                 T_q = robot.fk(out.q)
                 reached = pm.pose_error(T, T_q[:3, 3], T_q[:3, :3]) <= TOL
                 tally = tallies[name]
                 tally.reached[kind].append(reached)
                 tally.claimed[kind].append(out.claimed)
-                if kind == "reachable":
+                if kind == "reachable" and out.seconds == out.seconds:  # NaN: it raised
                     tally.seconds.append(out.seconds)
                 if kind == "unreachable":
                     tally.reasons.append(out.reason)
@@ -297,9 +305,9 @@ HEADERS = [
 
 def batch_row(robot: robots.RobotModel, targets: np.ndarray, single_seconds: list[float]) -> list[str]:
     """All the reachable targets in one solve_ik call vs the single calls' total (from ``run_robot``)."""
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     result = fc.solve_ik(robot.chain, targets, robot.q_default, tol=TOL)
-    batch = time.perf_counter() - t0
+    batch = time.process_time() - t0
     single = float(np.sum(single_seconds))
     return [
         robot.name,

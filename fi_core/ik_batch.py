@@ -33,7 +33,7 @@ from fi_core.ik_step import (
     stiffen,
 )
 
-HANDOFF = 8
+HANDOFF = 12
 """Elements left from which the batch hands them over to the single-robot path (whose iteration is cheaper
 than a batch's of a few elements, where Python overhead is all the cost)."""
 

@@ -361,8 +361,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="a smoke run: a few targets per set (noisy numbers)")
     parser.add_argument("--no-peers", action="store_true", help="fi-demo's rows only")
+    parser.add_argument(
+        "--counts", type=int, nargs=3, metavar=("REACHABLE", "SINGULAR", "UNREACHABLE"), help="targets per set"
+    )
     args = parser.parse_args(argv)
-    counts = (12, 4, 4) if args.quick else (1000, 200, 200)
+    counts = tuple(args.counts) if args.counts else (12, 4, 4) if args.quick else (1000, 200, 200)
     start = time.perf_counter()
     print("\n".join(pm.machine_lines()))
     results, batch_ratios, batches = {}, {}, []

@@ -69,12 +69,15 @@ class IKVelocity:
         )
         # dt = 1 in the gains: command() then returns v = Λ e itself (1/s), not a step.
         self._gains = IKGains(dt=1.0, lambda_p=lambda_p, lambda_o=lambda_o, gamma=gamma)
-        self._theta: np.ndarray | None = None
+        self._theta: np.ndarray | None = None  # (B, n, m_e), B = 1 for one robot
+        self._batch = False
 
     @property
     def theta(self) -> np.ndarray | None:
-        """(..., n, m_e) the current estimate Θ₊ (a copy), None before the first call."""
-        return None if self._theta is None else self._theta.copy()
+        """(n, m_e) or (B, n, m_e) the current estimate Θ₊ (a copy), None before the first call."""
+        if self._theta is None:
+            return None
+        return self._theta.copy() if self._batch else self._theta[0].copy()
 
     def reset(self) -> None:
         """Forget Θ (the next call starts from Θ = 0, the paper's Θ(0))."""
@@ -113,5 +116,5 @@ class IKVelocity:
         q_dot = modified_control(theta, K, v)  # eq. (21)
         if pb.limits is not None:
             q_dot = clamp_velocity_unchecked(pb.limits, q2, q_dot, dt, np.arange(q2.shape[1]))
-        self._theta = theta
+        self._theta, self._batch = theta, batch
         return q_dot if batch else q_dot[0]

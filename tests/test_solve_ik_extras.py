@@ -80,7 +80,7 @@ def test_ik_velocity_rejects_bad_inputs(ur5):
         helper.compute(ur5.q_default, np.eye(4), 0.0)
     with pytest.raises(fc.ShapeError, match="q"):
         helper.compute(np.zeros((2, 6)), np.eye(4), 1e-3)
-    with pytest.raises(fc.InvalidParameterError, match="target.*rigid"):
+    with pytest.raises(fc.InvalidParameterError, match=r"target.*rigid"):
         helper.compute(ur5.q_default, 3.0 * np.eye(4), 1e-3)
     with pytest.raises(fc.InvalidParameterError, match="task"):
         fc.IKVelocity(ur5.chain, task="orientation")

@@ -15,23 +15,25 @@ import numpy as np
 CONVERGED = "converged"
 """Both tolerances hold at ``q`` (the only reason with ``success=True``)."""
 MAX_ITERATIONS = "max iterations"
-"""The iteration budget (``max_iterations``, summed over the searches) ran out."""
+"""The iteration budget (``max_iterations``, summed over the searches) ran out, or every search gave up
+after ``search_iterations`` without a diagnosed stall."""
 TIME_BUDGET = "time budget"
 """The time budget (``time_budget``, s) ran out."""
 OUT_OF_REACH = "out of reach"
-"""Two searches from different configurations stalled at the same residual (within ``REACH_AGREEMENT``)
-with the remaining error along filtered directions: the arm is at the edge of what it can do (stretched
-towards a position beyond its reach, or at the closest it can get to an orientation it cannot have there)."""
+"""Proven unreachable: a search stalled with the remaining error along filtered directions and the target
+farther from the first joint than the chain can ever reach (``IKProblem.reach``); or, for the position task,
+two searches stalled at the rim (the error pointing away from the first joint) at the same residual (within
+``REACH_AGREEMENT``). ``q`` is then the closest configuration found."""
 SINGULAR = "singular: the remaining error lies along a filtered direction"
-"""The last search stalled with most of the remaining error along directions the FI was not inverting (a
-singular configuration), and no other search reproduced the residual or did better."""
+"""The search that found ``q`` stalled with most of the remaining error along directions the method was not
+inverting (a singular configuration), and nothing proved the target out of reach."""
 JOINT_LIMIT = "joint limit"
-"""The last search stalled with a joint held at one of the given ``joint_limits`` (the clamp blocked the
-step)."""
+"""The search that found ``q`` stalled with a joint held at one of the given ``joint_limits`` (the clamp
+blocked the step)."""
 IK_REASONS = (CONVERGED, MAX_ITERATIONS, TIME_BUDGET, OUT_OF_REACH, SINGULAR, JOINT_LIMIT)
 """Every value ``IKResult.reason`` can take."""
 REACH_AGREEMENT = 0.05
-"""Relative agreement of two stalled residuals that makes the verdict "out of reach"."""
+"""Relative agreement of two rim stalls' residuals that makes the verdict "out of reach" (position task)."""
 
 
 @dataclass(frozen=True, eq=False)  # array fields: compare by identity

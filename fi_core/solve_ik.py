@@ -3,17 +3,19 @@
 One iteration is one closed-loop step on a static target with Newton-like gains (``fi_core.ik_gains``):
 FK + Jacobian of the point (``PointKinematics``), the error ``e = [p_d - p; angle axis of R_d Rᵀ]``, the
 exact FI update of Θ over dt (eq. 18, ``fi_core.exact_step``) and ``Δq = dt Θ Θᵀ Kᵀ Λ e`` (eqs. 11, 21),
-scaled down to ``max_step``, then clamped to the joint limits when given (with the limit row of eqs. 23-25
-in K₊). A *search* runs from one start until it converges or stalls (the residual ‖e‖ fell by less than
-``STALL_PROGRESS`` over ``STALL_PATIENCE`` iterations) at a diagnosed place (``fi_core.ik_diagnosis``): a
-joint held at a limit, or an error lying along the directions the FI filters. Then the next search starts
-from a seeded random configuration; two filtered stalls at the same residual mean "out of reach"
-(``fi_core.ik_result`` lists every reason). A search that makes slow, undiagnosed progress ends after
-``search_iterations``.
+scaled down to a trust region (undo and halve after a step that raised the residual), then clamped to the
+joint limits when given (with the limit row of eqs. 23-25 in K₊). A *search* runs from one start until it
+converges or stalls (the residual fell by less than ``ik_step.STALL_PROGRESS`` over ``STALL_PATIENCE``
+iterations) at a diagnosed place (``fi_core.ik_diagnosis``): a joint held at a limit, or an error lying
+along the directions the FI filters. Near the target such a stall first stiffens the FI (``ik_step.stiffen``);
+otherwise the next search starts, from the stalled q kicked along its flat joint direction or from a seeded
+random configuration. "Out of reach" needs a proof (``ik_step.end_of_search``); ``fi_core.ik_result`` lists
+every reason. A search that makes slow, undiagnosed progress ends after ``search_iterations``.
 
-A batch of targets runs the same decisions element by element, on one fi_core batch (batch-last
-kinematics, stacked exact steps): the elements still searching are gathered each iteration, and each
-element sees exactly the starts and decisions a single solve sees.
+A batch of targets (``fi_core.ik_batch``) runs the same decisions element by element, on one fi_core batch
+(batch-last kinematics, stacked exact steps) of the elements still searching, until only a few are left
+(they finish on the single-robot path, ``fi_core.ik_single``): each element sees exactly the starts and
+decisions a single solve sees. The loop itself, with every threshold, is described in docs/ik.md.
 """
 
 from __future__ import annotations

@@ -125,9 +125,10 @@ def test_benchmark_targets_are_what_they_claim(ur5):
     assert targets.reachable.shape == (3, 4, 4) and targets.singular.shape == (3, 4, 4)
 
 
-def test_benchmark_is_runnable_from_the_repository_root():
+def test_benchmark_quick_is_runnable_from_the_repository_root():
+    # --no-peers: CI installs [test] only, and the peers' timing is not what a smoke test is for.
     result = subprocess.run(
-        [sys.executable, "benchmarks/ik.py", "--counts", "2", "1", "1", "--no-peers"],
+        [sys.executable, "benchmarks/ik.py", "--quick", "--no-peers"],
         cwd=ROOT,
         capture_output=True,
         text=True,

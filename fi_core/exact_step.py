@@ -25,6 +25,15 @@ the stacked blocks ``[F, G]``), with
   (the same rule, elementwise): the scale goes into ``c 2^-s_b K^T`` (exact), all elements take the common
   squarings, and only the elements that need more are gathered (stiffest first, so each further squaring
   is a prefix of them) and squared on.
+
+Very stiff steps (:func:`svd_step`): the squaring scheme works on ``P = K K^T`` formed in floating point,
+whose eigenvalues are known only to ``~eps lambda_max(P)``; times ``c`` that is ``~eps y`` on every mode,
+so a mode of K's null space, which the step must keep (``F = 1``), comes out as ``e^(+-1e-16 y)``: measured
+on rank-1 K, ``|F| - 1`` reaches 1e-8 at ``y = 1e8``, 1e-4 at 1e12 and 2.4 at 1e16 (Theta grows, or its
+kept part is wiped out). Past ``SVD_STIFFNESS`` the step is therefore taken from the SVD of K itself, whose
+singular values are exact to ``eps sigma_max``: a null mode then has ``c sigma^2 <= eps^2 y`` (5e-12 at
+``y = 1e20``), every ``e^(-c sigma^2)`` lies in [0, 1] by construction, and ``K^T G`` is formed from
+``sigma``, ``(1 - e^(-c sigma^2)) / sigma``, never as the product of a huge ``c`` and a tiny ``G``.
 """
 
 from __future__ import annotations
@@ -35,6 +44,10 @@ import threading
 import numpy as np
 
 DEGREE = 8
+SVD_STIFFNESS = 1.0e6
+"""Largest ``y = gamma dt ||K||_F^2`` taken by scaling and squaring; stiffer steps use :func:`svd_step`. Up
+to here the rounding of ``P`` moves a null mode's ``F`` by at most ~1e-10 per step (measured: 1e-10 at
+1e6 on rank-1 K), and the hot loop (y ~ 1 .. 1e3) never pays for an SVD (~3x the step's cost)."""
 MIN_SQUARINGS = 4
 """With the degree-8 base, at least 4 squarings keep every mode exact to ~5e-11 (module docstring of
 :mod:`fi_core.filtered_inverse`)."""
@@ -43,6 +56,7 @@ THETA_MAX = 3.0
 _INV_THETA_MAX = 1.0 / THETA_MAX
 _TAYLOR = tuple(1.0 / math.factorial(j) for j in range(DEGREE + 1))  # e^x = sum_j x^j / j!
 _PHI1 = tuple(1.0 / math.factorial(j + 1) for j in range(DEGREE))  # phi1(x) = sum_j x^j / (j + 1)!
+_EPS = float(np.finfo(float).eps)
 _EYES: dict[int, np.ndarray] = {}
 _LOCAL = threading.local()  # per-thread buffers (several simulations may run in threads)
 _MAX_BATCH_SPACES = 8  # batch buffers kept per thread (a sweep over batch sizes must not pile them up)
@@ -128,6 +142,8 @@ def exact_single(theta: np.ndarray, K: np.ndarray, c: float, y: float, law: str)
     Returns:
         (n, m) Theta after the step (a new array).
     """
+    if y > SVD_STIFFNESS:
+        return svd_step(theta, K, c, law)
     shape = K.shape
     m, n = shape
     s = squarings(y)
@@ -191,6 +207,41 @@ def _closed_form_single(theta, K, Kh, ws: _Workspace, law: str) -> np.ndarray:
     out = Z.dot(Gs, ws.w).dot(Kh.T)
     out += F_theta
     return out
+
+
+def svd_step(theta: np.ndarray, K: np.ndarray, c: float | np.ndarray, law: str) -> np.ndarray:
+    """The exact step from the SVD ``K = U diag(sigma) V^T``, for very stiff steps (see the module docstring).
+
+    With ``P = U sigma^2 U^T`` (or ``V sigma^2 V^T`` when ``K^T K`` is the smaller), ``F = exp(-c P)`` has
+    the eigenvalues ``f = e^(-c sigma^2)`` in [0, 1], and ``K^T G`` (``G K^T`` when m > n) is
+    ``H = V diag(c sigma phi1(-c sigma^2)) U^T``: ``(1 - f) / sigma`` on a stiff mode (the pseudo-inverse),
+    0 on a null one (a singular value below ``max(m, n) eps sigma_max`` counts as 0). The closed forms are
+    those of the squaring path with ``K^T G = H``.
+
+    Args:
+        theta: (..., n, m). K: (..., m, n). c: ``gamma dt``, a scalar or an array broadcasting over K's batch.
+        law: "composite", "right" or "left".
+
+    Returns:
+        (..., n, m) Theta after the step (a new array).
+    """
+    m, n = K.shape[-2:]
+    U, sigma, Vt = np.linalg.svd(K, full_matrices=False)  # (..., m, k), (..., k), (..., k, n)
+    # A singular value within rounding of zero (NumPy's matrix_rank rule) is zero: it is the noise of a
+    # rank-deficient K's floating-point entries, and taking it at its word would move Theta by c sigma per
+    # step (0.03 at y = 1e16 on a rank-1 K) along a direction K does not have.
+    sigma = np.where(sigma > sigma[..., :1] * (max(m, n) * _EPS), sigma, 0.0)
+    c_e = c[..., None] if isinstance(c, np.ndarray) else c
+    x = c_e * (sigma * sigma)  # each mode's c lambda
+    f = np.exp(-x)
+    # c sigma phi1(-x) = (1 - e^-x) / sigma, written so that sigma = 0 (phi1 = 1) needs no division.
+    phi1 = np.divide(-np.expm1(-x), x, out=np.ones_like(x), where=x > 0.0)
+    h = c_e * sigma * phi1
+    H = np.matmul(Vt.swapaxes(-1, -2) * h[..., None, :], U.swapaxes(-1, -2))  # (..., n, m)
+    basis = U if m <= n else Vt.swapaxes(-1, -2)  # the eigenvectors of the smaller of K K^T, K^T K
+    F = np.matmul(basis * f[..., None, :], basis.swapaxes(-1, -2))
+    I_k = eye(min(m, n))
+    return _closed_form_batch(theta, K, H, F, I_k, law, np.matmul, I_k, m <= n)  # (K^T G = H I)
 
 
 def _batch_powers(shape: tuple[int, ...], last: bool) -> np.ndarray:

@@ -11,9 +11,10 @@ Integration over one step with K frozen
 With K constant, each law is a linear ODE in Theta whose stiffness is ``gamma * sigma_max(K)^2``. Forward
 Euler is only stable for ``dt < 1 / (gamma sigma_max^2)`` (composite), which the paper's own gains break at
 dt = 1 ms (Gamma = 25 I, lengths in cm: gamma sigma^2 dt ~ 100). So the default integrator solves the
-ODE *exactly* for frozen K, using only matrix products (no inversion, no SVD). With ``P = K K^T``
-(or ``K^T K`` when that is smaller), ``c = gamma dt``, ``F = exp(-c P)`` and ``G = c phi1(-c P)``
-(``phi1(x) = (e^x - 1) / x``), the identity ``exp(-c K^T K) = I - K^T G K`` gives, for scalar Gamma:
+ODE *exactly* for frozen K, using only matrix products (no inversion, and no SVD up to a stiffness of
+1e6). With ``P = K K^T`` (or ``K^T K`` when that is smaller), ``c = gamma dt``, ``F = exp(-c P)`` and
+``G = c phi1(-c P)`` (``phi1(x) = (e^x - 1) / x``), the identity ``exp(-c K^T K) = I - K^T G K`` gives, for scalar
+Gamma:
 
 * right:      ``Theta(dt) = Theta0 - K^T G (K Theta0 - I)``
 * left:       ``Theta(dt) = Theta0 F + K^T G``
@@ -32,7 +33,11 @@ are squashed by the squaring rather than amplified, and G of a stiff mode is exa
 ``G(h) / (I - F(h)) = P^-1`` for the truncated series). In floating point the squarings also amplify the
 rounding of the scaled step by 2^s, so a mode's error is that plus ~1e-16 times the bound: the conditioning
 of ``exp(-c P)`` for a P known to its rounding (tests check both over the stiffness range). The cost is
-about 14 + s small matrix operations per step (9 + s of them products).
+about 14 + s small matrix operations per step (9 + s of them products). Past ``SVD_STIFFNESS`` (1e6) the
+rounding of ``P`` itself (``~eps y`` on every mode) would let a mode of K's null space grow or decay, so
+such steps take F and ``K^T G`` from the SVD of K instead (:func:`fi_core.exact_step.svd_step`): every
+``F`` mode in [0, 1] by construction, a singular value within rounding of zero treated as zero, so that
+with K frozen ``||Theta - Theta_inf||`` never grows and what K cannot see is kept, up to ``MAX_STIFFNESS``.
 When one Euler step is accurate (``c ||K||_F^2 <= 0.05``: 0.1 % error on the stiffest mode) the ``"auto"``
 integrator takes that single Euler step instead (cheapest); over a batch each element decides for itself.
 ``"euler"`` takes ``ceil(c ||K||_F^2 / 0.05)`` Euler sub-steps (cost linear in the stiffness; refused beyond
@@ -50,7 +55,7 @@ import math
 
 import numpy as np
 
-from fi_core.exact_step import exact_batch, exact_single, eye
+from fi_core.exact_step import SVD_STIFFNESS, exact_batch, exact_single, eye, svd_step
 from fi_core.exceptions import InvalidParameterError, NumericalError, ShapeError
 from fi_core.validation import check_array, check_choice, check_gain, check_scalar
 
@@ -62,8 +67,9 @@ EULER_THRESHOLD = 0.05
 """Stiffness ``gamma dt ||K||_F^2`` up to which one Euler step is used (its error on the stiffest mode is
 then below 0.1 %, so switching between Euler and the exact step at this point is seamless)."""
 MAX_STIFFNESS = 1e20
-"""Largest ``gamma dt ||K||_F^2`` integrated (the app's sliders reach ~1e18); around 1e21 and beyond the
-squaring overflows double precision, so such steps are refused with a message instead."""
+"""Largest ``gamma dt ||K||_F^2`` integrated (the app's sliders reach ~1e18); stiffer steps are refused with
+a message (such a stiffness is a units mistake: every mode of every K the demo meets is then converged in
+1e-20 s). Up to it the SVD step is stable and keeps the null space (tests/test_exact_step.py)."""
 MAX_EULER_SUBSTEPS = 10_000
 """Euler sub-steps allowed per update (matrix gains, or ``integrator="euler"``) before refusing."""
 
@@ -190,7 +196,9 @@ def integrate_theta(
         return _euler(theta, K, gamma_e, dt, law, 1)
     if integrator == "euler":
         return _euler(theta, K, gamma_e, dt, law, _euler_substeps(integrator, y))
-    exact = exact_batch(theta, K, c, y, law, y_each)
+    exact = _exact_batch(theta, K, c, y, law, y_each, bound) if y > SVD_STIFFNESS else exact_batch(
+        theta, K, c, y, law, y_each
+    )
     if integrator == "auto":
         # Each element takes the step a single robot would take: one Euler step where its own stiffness
         # is below the threshold (so that a batch equals the robots run one by one).
@@ -198,6 +206,28 @@ def integrate_theta(
         if np.any(soft):
             exact = np.where(soft[..., None, None], _euler(theta, K, gamma_e, dt, law, 1), exact)
     return exact
+
+
+def _exact_batch(theta, K, c, y: float, law: str, y_each, bound) -> np.ndarray:
+    # A batch with elements past SVD_STIFFNESS: those take the SVD step, the others the squaring one, whose
+    # common squarings then follow the bound of the others only (y: the largest of the batch; bound (...):
+    # each element's ||K||_F^2).
+    y_all = c * bound
+    batch = np.broadcast_shapes(theta.shape[:-2], K.shape[:-2], np.shape(y_all))
+    theta = np.broadcast_to(theta, batch + theta.shape[-2:])
+    K = np.broadcast_to(K, batch + K.shape[-2:])
+    y_all = np.broadcast_to(y_all, batch)
+    stiff = y_all > SVD_STIFFNESS  # False for a NaN element: it stays on the squaring path, its own NaN
+    c_all = np.broadcast_to(c, batch) if isinstance(c, np.ndarray) else c
+    out = np.empty(batch + theta.shape[-2:])
+    out[stiff] = svd_step(theta[stiff], K[stiff], c_all[stiff] if isinstance(c, np.ndarray) else c, law)
+    soft = ~stiff
+    if np.any(soft):
+        y_soft = float(np.fmax.reduce(y_all[soft], initial=0.0))
+        y_each_soft = None if y_each is None else np.broadcast_to(y_each, batch)[soft]
+        c_soft = c_all[soft] if isinstance(c, np.ndarray) else c
+        out[soft] = exact_batch(theta[soft], K[soft], c_soft, y_soft, law, y_each_soft)
+    return out
 
 
 def integrate_scalar_single(

@@ -197,3 +197,103 @@ def test_a_batched_update_with_one_non_finite_element_raises_and_keeps_theta(bad
     with np.errstate(all="ignore"), pytest.raises(fc.InvalidParameterError, match=r"invalid (K|gamma)="):
         fi.update(K, DT)
     np.testing.assert_array_equal(fi.theta, theta0)
+
+
+# -- very stiff steps on singular and near-singular K (issue 18, item 11) -------------------------------------
+
+
+def _factored(shape, sigma, seed):
+    """K = U diag(sigma) V^T with known orthogonal U (m, m), V (n, n) and sigma (k,) (zeros allowed)."""
+    rng = np.random.default_rng(seed)
+    m, n = shape
+    U = np.linalg.qr(rng.standard_normal((m, m)))[0]
+    V = np.linalg.qr(rng.standard_normal((n, n)))[0]
+    S = np.zeros((m, n))
+    S[: len(sigma), : len(sigma)] = np.diag(sigma)
+    return U @ S @ V.T, U, S, V
+
+
+def _modal_step(theta0, U, S, V, c, law):
+    """Theta after a frozen-K span of ``gamma t = c``, mode by mode in the exact factors (independent of K's
+    rounding): X = V^T Theta U, rate lambda_i + mu_j (composite), forcing sigma_i on the diagonal."""
+    lam = np.zeros(V.shape[0])
+    mu = np.zeros(U.shape[0])
+    k = min(S.shape)
+    lam[:k] = mu[:k] = np.diag(S)[:k] ** 2
+    rate = {"composite": lam[:, None] + mu[None, :], "right": lam[:, None] + 0 * mu, "left": 0 * lam[:, None] + mu}
+    r = rate[law]
+    force = (2.0 if law == "composite" else 1.0) * S.T
+    gain = np.where(c * r > 0, -np.expm1(-c * r) / np.where(r > 0, r, 1.0), c)
+    X = V.T @ theta0 @ U
+    return V @ (X * np.exp(-c * r) + force * gain) @ U.T
+
+
+STIFF_YS = (1.0, 1e3, 1e6, 2e6, 1e9, 1e13, 2e13, 1e16, 1e18, 0.99 * MAX_STIFFNESS)
+"""gamma dt ||K||_F^2 from soft to the accepted maximum, across the switch to the SVD step (1e6)."""
+
+
+@pytest.mark.parametrize("law", fc.LAWS)
+@pytest.mark.parametrize(
+    "shape,sigma",
+    [((2, 3), (10.0, 0.0)), ((3, 2), (10.0, 0.0)), ((2, 2), (10.0, 0.0)), ((6, 6), (3.0, 2.0, 1.0, 0.5, 0.0, 0.0))],
+    ids=["planar-wide-rank1", "tall-rank1", "planar-rank1", "6x6-rank4"],
+)
+def test_a_frozen_singular_K_never_grows_theta_and_keeps_what_it_cannot_see(law, shape, sigma):
+    # Theta0 = K^+ + (the part of Theta the law cannot change) is an equilibrium: 200 frozen steps must leave
+    # it where it is (the squaring on a rounded K K^T made |F| up to 1.2e8 at y = 1e18, and wiped the kept
+    # part for y >= 1e15), on the single-robot and the batch paths; from anywhere else each step moves
+    # Theta closer to that equilibrium, as the exact solution does.
+    K, U, S, V = _factored(shape, sigma, seed=21)
+    rng = np.random.default_rng(22)
+    start = rng.standard_normal(shape[::-1])
+    k2 = float(np.vdot(K, K))
+    for y in STIFF_YS:
+        c = y / k2
+        limit = _modal_step(start, U, S, V, 1e30, law)  # K^+ + the kept part of start
+        theta, batch = limit.copy(), np.stack([limit, start])
+        for _ in range(200):
+            theta = integrate_scalar_single(theta, K, c / DT, DT, law, "exact")
+            assert np.linalg.norm(theta) <= np.linalg.norm(limit) * (1 + 1e-9), (y, law)
+        np.testing.assert_allclose(theta, limit, rtol=0, atol=1e-7 * np.abs(limit).max(), err_msg=f"y={y:g}")
+        distance = np.linalg.norm(batch[1] - limit)
+        for _ in range(20):
+            batch = fc.integrate_theta(batch, np.stack([K, K]), c / DT, DT, law, "exact")
+            now = np.linalg.norm(batch[1] - limit)
+            assert now <= distance + 1e-9 * np.linalg.norm(limit), (y, law)
+            distance = now
+        np.testing.assert_allclose(batch[0], limit, rtol=0, atol=1e-7 * np.abs(limit).max(), err_msg=f"y={y:g}")
+        want = _modal_step(start, U, S, V, 20 * c, law)
+        np.testing.assert_allclose(batch[1], want, rtol=0, atol=1e-7 * np.abs(want).max(), err_msg=f"y={y:g}")
+
+
+@pytest.mark.parametrize("law", fc.LAWS)
+@pytest.mark.parametrize("shape", [(2, 3), (3, 3), (6, 6)])
+def test_a_frozen_near_singular_K_follows_the_exact_solution(law, shape):
+    # sigma_min / sigma_max = 1e-6: at small y its mode barely moves (it is "kept"), at large y it is
+    # inverted; 50 steps must match the exact solution over 50 dt, on both paths, and ||Theta - K^+||
+    # never grows.
+    k = min(shape)
+    K, U, S, V = _factored(shape, np.geomspace(1.0, 1e-6, k), seed=23)
+    start = np.random.default_rng(24).standard_normal(shape[::-1])
+    k2 = float(np.vdot(K, K))
+    pinv = _modal_step(np.zeros_like(start), U, S, V, 1e40, law) if law == "composite" else None
+    for y in STIFF_YS:
+        c = y / k2
+        single, batch = start, np.stack([start, start])
+        for _ in range(50):
+            before = None if pinv is None else np.linalg.norm(single - pinv)
+            single = integrate_scalar_single(single, K, c / DT, DT, law, "exact")
+            if pinv is not None:
+                assert np.linalg.norm(single - pinv) <= before * (1 + 1e-9) + 1e-9, (y, law)
+        for _ in range(50):
+            batch = fc.integrate_theta(batch, np.stack([K, K * 1e-3]), c / DT, DT, law, "exact")
+        want = _modal_step(start, U, S, V, 50 * c, law)
+        tol = 1e-7 * np.abs(want).max()
+        np.testing.assert_allclose(single, want, rtol=0, atol=tol, err_msg=f"y={y:g}")
+        np.testing.assert_allclose(batch[0], want, rtol=0, atol=tol, err_msg=f"y={y:g} (batch)")
+
+
+def test_stiffness_past_the_maximum_is_refused_naming_gamma():
+    K = np.array([[10.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    with pytest.raises(fc.InvalidParameterError, match=r"invalid gamma=.*gamma dt \|\|K\|\|_F\^2 <= 1e\+20"):
+        integrate_scalar_single(np.zeros((3, 2)), K, 2.0 * MAX_STIFFNESS / 100.0, 1.0, "composite", "exact")

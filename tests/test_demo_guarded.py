@@ -4,6 +4,7 @@ read a path, and one client cannot flood it with robot switches (issues 11 and 1
 from __future__ import annotations
 
 import pytest
+from websockets.exceptions import InvalidStatus
 
 from app import server as app_server
 from app.guard.viser_hooks import gui_uuid
@@ -35,9 +36,8 @@ def _lambda_p_applied(demo, value: float) -> bool:
 def test_the_started_demo_refuses_a_foreign_page_and_obeys_its_own(demo):
     server, demo = demo
     assert demo.guard is not None
-    evil = _client(server, "http://evil.example")
-    evil.send(_update(demo.gui.gui_lambda_p, 123.0))
-    assert evil.wait_closed() == 1008
+    with pytest.raises(InvalidStatus, match="403"):
+        _client(server, "http://evil.example")
     own = _client(server).handshake()
     own.send(_update(demo.gui.gui_lambda_p, 7.0))
     wait_until(lambda: _lambda_p_applied(demo, 7.0), what="own page's lambda_p applied")

@@ -7,6 +7,7 @@ one connection are handled in order, so once the marker is applied the bad messa
 
 from __future__ import annotations
 
+import inspect
 import logging
 import math
 import types
@@ -15,6 +16,7 @@ import msgspec
 import numpy as np
 import pytest
 import viser
+from websockets.exceptions import InvalidStatus
 
 from app.guard import (
     GuardConfigError,
@@ -26,6 +28,7 @@ from app.guard import (
     TokenBucket,
     install_guard,
 )
+from app.guard.admission import AdmissionLimits
 from app.guard.viser_hooks import check_hook_points, gui_uuid
 from tests.ws_client import StalledClient, WsClient, gui_value_update, wait_until
 
@@ -86,8 +89,23 @@ def test_hook_points_exist_in_the_pinned_viser(served):
 
 def test_missing_hook_points_fail_loudly():
     stand_in = types.SimpleNamespace(_websock_server=object(), gui=object(), scene=object())
-    with pytest.raises(GuardHookError, match=r"lacks what the websocket guard hooks into.*_client_connect_cb"):
+    with pytest.raises(GuardHookError, match=r"lacks what the websocket guard hooks into.*on_client_connect"):
         install_guard(stand_in)
+
+
+def test_another_viser_version_or_absent_sources_fail_loudly(served, monkeypatch):
+    server, _, _ = served
+    monkeypatch.setattr(viser, "__version__", "1.2.0")
+    with pytest.raises(GuardHookError, match=r"viser 1.1.1 \(installed: 1.2.0\)"):
+        check_hook_points(server)
+    monkeypatch.undo()
+
+    def no_source(function):
+        raise OSError("could not get source code")
+
+    monkeypatch.setattr(inspect, "getsource", no_source)
+    with pytest.raises(GuardHookError, match=r"cannot read the source of viser's .*could not get source code"):
+        check_hook_points(server)
 
 
 def test_the_guard_sees_every_message(served):
@@ -101,17 +119,20 @@ def test_the_guard_sees_every_message(served):
 # -- origin --------------------------------------------------------------------------------------------------
 
 
-def test_foreign_origin_is_refused_and_logged_once(served, caplog):
-    server, guard, marker = served
-    for _ in range(2):
-        evil = connect(server, "http://evil.example")
-        assert evil.wait_closed() == 1008
-    evil = connect(server, "http://evil.example")
-    evil.send(update(marker, 123))  # sent before the close arrives: never applied
-    evil.wait_closed()
+def refused_status(server: viser.ViserServer, origin: str | None = "own") -> int:
+    """The HTTP status a websocket handshake is refused with (fails if a websocket opens)."""
+    with pytest.raises(InvalidStatus) as refused:
+        connect(server, origin)
+    return refused.value.response.status_code
+
+
+def test_foreign_origin_is_refused_in_the_handshake_and_logged_once(served, caplog):
+    server, guard, _ = served
+    for _ in range(3):
+        assert refused_status(server, "http://evil.example") == 403
     lines = [r.getMessage() for r in caplog.records if "evil.example" in r.getMessage()]
     assert len(lines) == 1 and "refused a websocket from origin 'http://evil.example'" in lines[0]
-    assert marker.value == 0 and guard.refused == {"origin": 3}
+    assert guard.refused == {"origin": 3} and guard.client_count == 0
 
 
 @pytest.mark.parametrize(
@@ -134,8 +155,7 @@ def test_own_allowed_and_scriptless_origins_are_served(served, origin):
 )
 def test_near_miss_origins_are_refused(served, origin):
     server, _, _ = served
-    client = connect(server, origin.format(port=server.get_port()))
-    assert client.wait_closed() == 1008
+    assert refused_status(server, origin.format(port=server.get_port())) == 403
 
 
 def test_origin_policy_on_every_interface_accepts_the_address_the_page_came_from():
@@ -414,25 +434,33 @@ def test_clients_that_never_registered_change_nothing(served):
 # -- rate limits (13.5) --------------------------------------------------------------------------------------
 
 
-def test_rate_limited_button_runs_burst_then_sustained_rate_per_client(served, clock):
+def test_rate_limited_button_runs_burst_then_sustained_rate_per_peer_address(served, clock):
     server, guard, marker = served
     export = server.gui.add_button("Export CSV")
     runs = []
     export.on_click(lambda event: runs.append(event.client_id))
     guard.rate_limit(export, per_second=0.5, burst=2)
-    first, second = connect(server).handshake(), connect(server).handshake()
+    first = connect(server).handshake()
+    barrier(first, marker)  # viser has registered the client (its notice needs the client handle)
     for _ in range(30):
         first.send(update(export, True))
     barrier(first, marker)
     first.wait_for(lambda m: m["type"] == "NotificationShowMessage" and "Export CSV" in str(m))
-    second.send(update(export, True))  # another client has its own budget
+    assert len(runs) == 2
+    first.close()
+    again = connect(server).handshake()  # a new connection from the same address: no fresh budget
+    again.send(update(export, True))
+    barrier(again, marker)
+    assert len(runs) == 2
+    other = WsClient(server.get_port(), own_origin(server), source="127.0.0.2").handshake()
+    other.send(update(export, True))  # another address has its own budget
     wait_until(lambda: len(runs) == 3, what="2 + 1 exports")
-    clock.now += 2.0  # one more token for the first client
+    clock.now += 2.0  # one more token for the first address
     for _ in range(5):
-        first.send(update(export, True))
+        again.send(update(export, True))
     wait_until(lambda: len(runs) == 4, what="one more export")
-    barrier(first, marker)
-    assert len(runs) == 4 and guard.dropped == {"rate": 28 + 4}
+    barrier(again, marker)
+    assert len(runs) == 4 and guard.dropped == {"rate": 28 + 1 + 4}
 
 
 def test_token_bucket_refills_at_its_rate():
@@ -471,9 +499,9 @@ def test_message_flood_is_cut_to_the_per_client_rate(served, clock):
 def test_clients_beyond_the_cap_are_refused():
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
-        guard = install_guard(server, limits=GuardLimits(max_clients=2))
+        guard = install_guard(server, limits=GuardLimits(admission=AdmissionLimits(max_clients=2)))
         clients = [connect(server).handshake() for _ in range(2)]
-        assert connect(server).wait_closed() == 1008
+        assert refused_status(server) == 503
         clients[0].close()
         wait_until(lambda: guard.client_count == 1, what="a seat freed")
         connect(server).handshake().wait_for(lambda m: m["type"] == "ReplayDoneMessage")

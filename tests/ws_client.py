@@ -59,9 +59,10 @@ class WsClient:
     Args:
         port: The viser server's port (on 127.0.0.1).
         origin: The ``Origin`` header, or None to send none (a script).
+        source: The local address to connect from (e.g. ``127.0.0.2``: another peer address on loopback).
     """
 
-    def __init__(self, port: int, origin: str | None = None):
+    def __init__(self, port: int, origin: str | None = None, source: str | None = None):
         self.messages: list[dict[str, Any]] = []
         self.closed = False
         self.ws = websockets.sync.client.connect(
@@ -70,6 +71,7 @@ class WsClient:
             subprotocols=[SUBPROTOCOL],
             max_size=None,
             open_timeout=10,
+            **({} if source is None else {"source_address": (source, 0)}),
         )
 
     def send(self, message: dict[str, Any] | bytes | str) -> None:

@@ -1,9 +1,11 @@
 """``install_guard(server)``: what a browser may do to the demo, enforced at viser's websocket.
 
-The guard sits between the network and viser 1.1.1: it refuses websockets from foreign pages, drops every
-incoming message that is malformed or not allowed (before viser decodes it), answers a dropped widget value
-or gizmo pose with the one in force, rate-limits chosen widgets per client, and drops clients that stop
-reading. See docs/app.md, "Security model".
+The guard sits between the network and viser 1.1.1: it refuses handshakes from foreign pages, malformed ones
+and those beyond capacity in the HTTP handshake (no websocket opens: :mod:`app.guard.admission`), drops
+every incoming message that is malformed or not allowed (before viser decodes it), answers a dropped widget
+value or gizmo pose with the one in force, rate-limits chosen widgets per peer address, and drops clients
+that stop reading or never send the camera message a browser sends first. See docs/app.md, "Security
+model".
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import asyncio
 import ctypes
 import ctypes.util
 import dataclasses
+import http
 import logging
 import threading
 import time
@@ -21,6 +24,7 @@ from typing import Any
 import viser
 
 from app.guard import viser_hooks
+from app.guard.admission import Admission, AdmissionLimits, Refusal, peer_host
 from app.guard.broadcast import SharedEncoder
 from app.guard.elastic_executor import ElasticExecutor
 from app.guard.inbound import ClientState, DroppedMessageError, InboundFilter, InboundLimits
@@ -29,8 +33,8 @@ from app.guard.token_bucket import Clock, KeyedBuckets, RateLimit
 
 logger = logging.getLogger("app.guard")
 
-REFUSED_ORIGIN_CODE = 1008
-"""Websocket close code "policy violation": a foreign origin, too many clients, a stalled reader."""
+POLICY_CLOSE_CODE = 1008
+"""Websocket close code "policy violation": a client that never registered."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,18 +43,21 @@ class GuardLimits:
 
     Attributes:
         inbound: What one browser may send.
-        max_clients: Websockets served at once; more are refused (the simulation's share of the CPU).
+        admission: Websocket slots (total, loopback reserve, per remote address).
         max_message_bytes: Largest incoming frame, bytes.
         stall_timeout: Seconds a client may leave sent data unread before it is dropped.
         max_unsent_bytes: Unsent bytes queued for one client before it is dropped, bytes.
+        register_grace: Seconds a websocket may stay open without sending the camera message a browser
+            sends first (a program that holds slots without being a viewer is closed).
         log_interval: Seconds between two log lines about the same client and reason.
     """
 
     inbound: InboundLimits = dataclasses.field(default_factory=InboundLimits)
-    max_clients: int = 64
+    admission: AdmissionLimits = dataclasses.field(default_factory=AdmissionLimits)
     max_message_bytes: int = 2**20  # bytes
     stall_timeout: float = 15.0  # s
     max_unsent_bytes: int = 64 * 2**20  # bytes
+    register_grace: float = 20.0  # s
     log_interval: float = 60.0  # s
 
 
@@ -77,7 +84,9 @@ class Guard:
         self.dropped: dict[str, int] = {}
         """Messages dropped so far, by kind (``malformed``, ``widget``, ``pose``, ``share``, ...)."""
         self.refused: dict[str, int] = {}
-        """Connections refused or closed so far, by reason (``origin``, ``capacity``, ``stalled``)."""
+        """Connections refused or closed so far, by reason (``origin``, ``malformed``, ``capacity``, ``address``,
+        ``unregistered``, ``stalled``)."""
+        self.admission = Admission(origins, limits.admission)
         self.inbound = InboundFilter(server, limits.inbound, clock, self._widget_limits, self._notify_rate_limited)
         self._trim = _malloc_trim()
         self._watchdog: Any = None
@@ -89,10 +98,12 @@ class Guard:
     # -- public API ------------------------------------------------------------------------------------------
 
     def rate_limit(self, handle: Any, *, per_second: float, burst: float = 1.0) -> None:
-        """Let each client use ``handle`` (a button, dropdown, ...) at most ``per_second`` times a second.
+        """Let each peer address use ``handle`` (a button, dropdown, ...) at most ``per_second`` times a second.
 
-        Updates beyond the limit are dropped before viser sees them; the client is shown a notice and the
-        value in force (e.g. 30 CSV exports or 20 robot switches in 2 s become ``burst`` + the sustained rate).
+        The budget is the address's, not the connection's: reconnecting (or opening 40 websockets) gives no
+        fresh one. Updates beyond the limit are dropped before viser sees them; the client is shown a notice
+        and the value in force (e.g. 30 CSV exports or 20 robot switches in 2 s become ``burst`` + the
+        sustained rate).
 
         Raises:
             GuardConfigError: ``per_second`` or ``burst`` is not a finite positive number.
@@ -108,29 +119,34 @@ class Guard:
 
     # -- connection lifecycle (viser's event loop) -----------------------------------------------------------
 
+    def _check_handshake(self, connection: Any, request: Any) -> Any:
+        """viser's ``process_request``, first: a refused handshake gets an HTTP error, and no websocket opens."""
+        try:
+            upgrade = any("websocket" in value.lower() for value in request.headers.get_all("Upgrade"))
+            refusal = self.admission.decide(connection, request) if upgrade else None
+        except Exception as exc:  # anything unreadable in a request an attacker wrote: refuse, never a traceback
+            line = f"refused an unreadable handshake ({exc!r:.100})"
+            refusal = Refusal("malformed", http.HTTPStatus.BAD_REQUEST, line)
+        if refusal is None:
+            return None
+        self._count(self.refused, refusal.kind)
+        self._log((refusal.kind, peer_host(connection)), refusal.line)
+        return connection.respond(refusal.status, f"{refusal.status.phrase}: see the server's log\n")
+
     async def _on_connect(self, connection: Any) -> None:
         client_id = connection.client_id
         raw = viser_hooks.raw_connection(self.server, client_id)
         if raw is None:  # closed during the handshake
             return
-        headers = raw.request.headers if raw.request is not None else {}
-        origin, host = headers.get("Origin"), headers.get("Host")
-        if not self.origins.accepts(origin, host):
-            self._count(self.refused, "origin")
-            self._log(("origin", origin), f"refused a websocket from origin {origin!r} (not this demo's page)")
-            await self._refuse(raw, "origin not allowed")
-            return
-        if len(self._clients) >= self.limits.max_clients:
-            self._count(self.refused, "capacity")
-            self._log(("capacity",), f"refused a websocket: already serving {self.limits.max_clients} clients")
-            await self._refuse(raw, "too many clients")
-            return
-        state = ClientState(client_id, connection)
+        # The connection's producers and receive loop start after the connect callbacks: everything below is
+        # in place before viser reads a message or sends a frame.
+        viser_hooks.make_wakeups_threadsafe(connection.get_message_buffer(), asyncio.get_running_loop())
+        state = ClientState(client_id, connection, peer=peer_host(raw), since=self._clock())
         self._clients[client_id] = state
         viser_hooks.set_max_message_size(raw, self.limits.max_message_bytes)
         viser_hooks.wrap_recv(raw, lambda recv: self._guarded_recv(state, recv))
         if self._watchdog is None:
-            self._watchdog = asyncio.get_running_loop().create_task(self._watch_stalls())
+            self._watchdog = asyncio.get_running_loop().create_task(self._watch_clients())
 
     async def _on_disconnect(self, connection: Any) -> None:
         state = self._clients.pop(connection.client_id, None)
@@ -140,8 +156,6 @@ class Guard:
             self._watchdog.cancel()
             self._watchdog = None
         self.inbound.forget(state.client_id)
-        for buckets in list(self._widget_limits.values()):
-            buckets.forget(state.client_id)
         self._notices.forget_where(lambda key: key[0] == state.client_id)
         if not self._clients:
             self.encoder.clear()  # first, so that the trim can give the freed frames back
@@ -149,12 +163,6 @@ class Guard:
                 # The scene each client downloaded went through several multi-MB buffers; glibc keeps freed
                 # memory mapped, so without this the server's RSS stays at the high-water mark of the last burst.
                 self._trim(0)
-
-    async def _refuse(self, raw: Any, reason: str) -> None:
-        try:
-            await asyncio.wait_for(raw.close(REFUSED_ORIGIN_CODE, reason), timeout=2.0)
-        except (asyncio.TimeoutError, OSError):
-            raw.transport.abort()
 
     def _guarded_recv(self, state: ClientState, recv: viser_hooks.Recv) -> viser_hooks.Recv:
         async def guarded() -> Any:
@@ -168,29 +176,42 @@ class Guard:
 
         return guarded
 
-    async def _watch_stalls(self) -> None:
-        """DroppedMessageError clients that stop reading: a stalled tab must not hold server memory forever."""
+    async def _watch_clients(self) -> None:
+        """Drop clients that stop reading (a stalled tab must not hold server memory forever) or that never
+        register (a program holding slots)."""
         unsent_since: dict[int, tuple[int, float]] = {}
         while True:
             await asyncio.sleep(1.0)
-            now = self._clock()
-            for client_id in list(self._clients):
-                raw = viser_hooks.raw_connection(self.server, client_id)
-                unsent = raw.transport.get_write_buffer_size() if raw is not None and raw.transport else 0
-                if unsent == 0:
-                    unsent_since.pop(client_id, None)
-                    continue
-                previous = unsent_since.get(client_id)
-                if previous is None or unsent < previous[0]:  # draining: the client reads
-                    unsent_since[client_id] = (unsent, now)
-                    continue
-                if unsent > self.limits.max_unsent_bytes or now - previous[1] > self.limits.stall_timeout:
-                    self._count(self.refused, "stalled")
-                    self._log(("stalled", client_id), f"client {client_id}: dropped, {unsent} bytes left unread")
-                    unsent_since.pop(client_id, None)
-                    raw.transport.abort()
-            for client_id in [c for c in unsent_since if c not in self._clients]:
-                del unsent_since[client_id]
+            self.check_clients(unsent_since)
+
+    def check_clients(self, unsent_since: dict[int, tuple[int, float]]) -> None:
+        """One pass of the watchdog (every second, on viser's loop), at ``clock()`` now."""
+        now = self._clock()
+        for client_id, state in list(self._clients.items()):
+            raw = viser_hooks.raw_connection(self.server, client_id)
+            if raw is None:
+                continue
+            if not state.registered and now - state.since > self.limits.register_grace:
+                self._count(self.refused, "unregistered")
+                self._log(("unregistered", state.peer), f"client {client_id}: closed, no camera message in time")
+                state.registered = True  # closed once
+                asyncio.get_running_loop().create_task(raw.close(POLICY_CLOSE_CODE, "no camera message"))
+                continue
+            unsent = raw.transport.get_write_buffer_size() if raw.transport else 0
+            if unsent == 0:
+                unsent_since.pop(client_id, None)
+                continue
+            previous = unsent_since.get(client_id)
+            if previous is None or unsent < previous[0]:  # draining: the client reads
+                unsent_since[client_id] = (unsent, now)
+                continue
+            if unsent > self.limits.max_unsent_bytes or now - previous[1] > self.limits.stall_timeout:
+                self._count(self.refused, "stalled")
+                self._log(("stalled", client_id), f"client {client_id}: dropped, {unsent} bytes left unread")
+                unsent_since.pop(client_id, None)
+                raw.transport.abort()
+        for client_id in [c for c in unsent_since if c not in self._clients]:
+            del unsent_since[client_id]
 
     # -- notices and logs ------------------------------------------------------------------------------------
 
@@ -250,8 +271,10 @@ def install_guard(
     viser_hooks.check_hook_points(server)
     policy = OriginPolicy(server.get_host(), server.get_port(), allowed_origins)
     guard = Guard(server, policy, limits or GuardLimits(), clock)
-    viser_hooks.add_first_connect_callback(server, guard._on_connect)
-    viser_hooks.add_disconnect_callback(server, guard._on_disconnect)
+    viser_hooks.add_handshake_check(server, guard._check_handshake)
+    viser_hooks.make_wakeups_threadsafe(viser_hooks.broadcast_buffer(server), viser_hooks.event_loop(server))
+    viser_hooks.on_connect(server, guard._on_connect)
+    viser_hooks.on_disconnect(server, guard._on_disconnect)
     viser_hooks.share_broadcast_encoding(server, guard.encoder)
     viser_hooks.replace_thread_executor(server, guard.executor)
     return guard

@@ -50,6 +50,18 @@ REFUSED_MESSAGES = frozenset({"ShareUrlRequest", "ShareUrlDisconnect"})
 BEFORE_HANDSHAKE = frozenset({"ViewerCameraMessage", "LocalStorageGetItemResponseMessage"})
 """What a client may send before its first camera message completes the handshake."""
 
+SMALL_MESSAGE_BYTES = 4096
+"""Largest encoded camera message, gizmo pose or non-text widget value (each is ~100-300 bytes)."""
+LARGE_MESSAGES = frozenset({"FileTransferPart", "GetRenderResponseMessage"})
+"""Messages that carry bulk bytes (an upload's parts, a render): only the frame size limit applies."""
+
+
+class _Envelope(msgspec.Struct):
+    """The part of a message read before anything else: decoded by msgspec in C, the other fields skipped."""
+
+    type: str
+    uuid: Any = None
+
 
 @dataclasses.dataclass(frozen=True)
 class InboundLimits:
@@ -77,6 +89,10 @@ class ClientState:
     client_id: int
     connection: Any
     """viser's per-client connection (queue_message sends to this client only)."""
+    peer: str = ""
+    """The peer's IP address (rate limits of widgets are per address)."""
+    since: float = 0.0
+    """When the websocket opened (the guard's clock), for the registration grace."""
     registered: bool = False
     """The client sent a well-formed camera message (what the real browser does first)."""
 
@@ -122,16 +138,24 @@ class InboundFilter:
             raise DroppedMessageError("flood", f"more than {self.limits.messages.per_second:g} messages/s")
         if not isinstance(raw, bytes):
             raise DroppedMessageError("malformed", "a text frame (viser speaks binary msgpack)")
+        # Cheap checks first, in C: the type, the sender's registration and the size the type (or the widget)
+        # allows; only then the element-by-element walk of the fields (a 1 MB list took 0.7-2 s of Python).
+        try:
+            envelope = msgspec.msgpack.decode(raw, type=_Envelope)
+        except (msgspec.DecodeError, ValueError, RecursionError) as exc:
+            raise DroppedMessageError("malformed", f"not a msgpack map with a string 'type' ({exc})"[:200]) from None
+        type_name = envelope.type
+        message_cls = viser_hooks.message_class(type_name) if type_name in CLIENT_MESSAGES else None
+        if message_cls is None:
+            raise DroppedMessageError("malformed", f"unexpected message type {type_name[:60]!r}")
+        if type_name not in BEFORE_HANDSHAKE and not state.registered:
+            raise DroppedMessageError("unregistered", f"{type_name} before the client's first camera message")
+        self._check_size(state, type_name, envelope, len(raw))
         try:
             mapping = msgspec.msgpack.decode(raw)
         except (msgspec.DecodeError, ValueError, RecursionError) as exc:
             raise DroppedMessageError("malformed", f"not msgpack ({exc})") from None
-        if not isinstance(mapping, dict) or not isinstance(mapping.get("type"), str):
-            raise DroppedMessageError("malformed", "not a map with a string 'type'")
-        type_name = mapping.pop("type")
-        message_cls = viser_hooks.message_class(type_name) if type_name in CLIENT_MESSAGES else None
-        if message_cls is None:
-            raise DroppedMessageError("malformed", f"unexpected message type {type_name[:60]!r}")
+        del mapping["type"]
         try:
             check_message(mapping, message_cls)
         except (MalformedMessageError, RecursionError) as exc:
@@ -141,8 +165,6 @@ class InboundFilter:
             raise DroppedMessageError("share", f"{type_name} refused (sharing is decided on the command line)")
         if type_name == "ViewerCameraMessage":
             state.registered = True
-        elif type_name not in BEFORE_HANDSHAKE and not state.registered:
-            raise DroppedMessageError("unregistered", f"{type_name} before the client's first camera message")
         if type_name == "GuiUpdateMessage":
             return self._check_gui_update(state, mapping, raw)
         if type_name == "TransformControlsUpdateMessage":
@@ -150,6 +172,20 @@ class InboundFilter:
         elif type_name == "FileTransferStartUpload":
             self._check_upload(state, mapping)
         return raw
+
+    def _check_size(self, state: ClientState, type_name: str, envelope: _Envelope, size: int) -> None:
+        """Drop a message larger than its type (or, for a widget update, the widget) can need."""
+        if type_name in LARGE_MESSAGES:
+            return
+        limit = SMALL_MESSAGE_BYTES
+        if type_name == "GuiUpdateMessage":
+            uuid = envelope.uuid
+            found = isinstance(uuid, str)
+            handle = viser_hooks.input_handle(self._server, self._client(state), uuid) if found else None
+            if isinstance(handle, viser.GuiTextHandle):  # UTF-8: at most 4 bytes a character
+                limit += 4 * self.limits.max_text_length
+        if size > limit:
+            raise DroppedMessageError("size", f"{type_name} of {size} bytes (at most {limit} for it)")
 
     def _answer_malformed(self, state: ClientState, type_name: str, mapping: dict[str, Any]) -> None:
         """A malformed value or pose for a known widget or gizmo still gets the value in force back."""
@@ -189,7 +225,7 @@ class InboundFilter:
             self._echo_value(state, uuid)
             raise DroppedMessageError("widget", str(exc)) from None
         buckets = self._widget_limits.get(uuid)
-        if buckets is not None and not buckets.take(state.client_id):
+        if buckets is not None and not buckets.take(state.peer):
             self._echo_value(state, uuid)
             self._on_rate_limited(state.client_id, handle)
             raise DroppedMessageError(

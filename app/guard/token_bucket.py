@@ -58,6 +58,14 @@ class TokenBucket:
             return True
         return False
 
+    def full(self) -> bool:
+        """True when the bucket has refilled to its burst (it is then the same as a new one)."""
+        return self._tokens + max(0.0, self._clock() - self._last) * self.limit.per_second >= self.limit.burst
+
+
+MAX_KEYS = 4096
+"""Buckets kept before the full ones are forgotten (keys are peer addresses or client ids)."""
+
 
 class KeyedBuckets:
     """One :class:`TokenBucket` per key (e.g. per client id), created on first use; thread-safe.
@@ -78,16 +86,18 @@ class KeyedBuckets:
         with self._lock:
             bucket = self._buckets.get(key)
             if bucket is None:
+                if len(self._buckets) >= MAX_KEYS:  # many keys (addresses): full buckets equal new ones
+                    self._buckets = {k: b for k, b in self._buckets.items() if not b.full()}
                 bucket = self._buckets[key] = TokenBucket(self.limit, self._clock)
             return bucket.take(cost)
 
     def forget(self, key: Hashable) -> None:
-        """DroppedMessageError ``key``'s bucket (a client left)."""
+        """Forget ``key``'s bucket (a client left)."""
         with self._lock:
             self._buckets.pop(key, None)
 
     def forget_where(self, predicate: Callable[[Hashable], bool]) -> None:
-        """DroppedMessageError every bucket whose key matches (e.g. all of one client's)."""
+        """Forget every bucket whose key matches (e.g. all of one client's)."""
         with self._lock:
             for key in [k for k in self._buckets if predicate(k)]:
                 del self._buckets[key]

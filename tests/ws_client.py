@@ -60,13 +60,14 @@ class WsClient:
         port: The viser server's port (on 127.0.0.1).
         origin: The ``Origin`` header, or None to send none (a script).
         source: The local address to connect from (e.g. ``127.0.0.2``: another peer address on loopback).
+        host: The server's address to connect to.
     """
 
-    def __init__(self, port: int, origin: str | None = None, source: str | None = None):
+    def __init__(self, port: int, origin: str | None = None, source: str | None = None, host: str = "127.0.0.1"):
         self.messages: list[dict[str, Any]] = []
         self.closed = False
         self.ws = websockets.sync.client.connect(
-            f"ws://127.0.0.1:{port}",
+            f"ws://{host}:{port}",
             origin=None if origin is None else Origin(origin),
             subprotocols=[SUBPROTOCOL],
             max_size=None,

@@ -431,6 +431,25 @@ def test_clients_that_never_registered_change_nothing(served):
     np.testing.assert_array_equal(gizmo.position, [0.0, 0.0, 0.0])
 
 
+def test_big_values_are_dropped_by_size_before_their_elements_are_walked(served):
+    # A 1 MB list was walked element by element in Python (0.7-2 s each) before the registration check;
+    # now an unregistered sender's message is dropped after reading its type, and a registered one's by the
+    # size its widget can need ("size", not "malformed": the walk never ran).
+    server, guard, marker = served
+    slider = server.gui.add_slider("Λp", 0.0, 10.0, 0.1, 1.0)
+    text = server.gui.add_text("note", "")
+    huge = update(slider, [0.5] * 100_000)
+    stranger = connect(server)  # never registers
+    stranger.send(huge)
+    client = connect(server).handshake()
+    client.send(huge)
+    client.send(update(text, "é" * 1000))  # 1,000 characters of 2 bytes: within the text field's size
+    barrier(client, marker)
+    stranger.handshake()
+    barrier(stranger, marker)
+    assert guard.dropped == {"unregistered": 1, "size": 1} and text.value == "é" * 1000
+
+
 # -- rate limits (13.5) --------------------------------------------------------------------------------------
 
 
@@ -522,6 +541,38 @@ def test_a_client_that_stops_reading_is_dropped():
         stalled.close()
     finally:
         server.stop()
+
+
+def test_a_client_with_too_much_unread_is_dropped_before_its_stall_timeout():
+    # The clock never moves, so the stall timeout cannot fire: only max_unsent_bytes can drop the client.
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        limits = GuardLimits(stall_timeout=1e9, max_unsent_bytes=2**20)
+        guard = install_guard(server, limits=limits, clock=FakeClock())
+        points = np.random.default_rng(0).random((2_000_000, 3), dtype=np.float32)  # 24 MB
+        server.scene.add_point_cloud("/cloud", points, colors=(255, 0, 0))
+        stalled = StalledClient(server.get_port())
+        wait_until(lambda: guard.refused.get("stalled") == 1, what="the client over max_unsent_bytes dropped")
+        wait_until(lambda: guard.client_count == 0, what="its state released")
+        stalled.close()
+    finally:
+        server.stop()
+
+
+def test_memory_is_given_back_when_the_last_client_leaves(served):
+    server, guard, marker = served
+    assert guard._trim is not None  # glibc (the CI's Linux) has malloc_trim
+    calls = []
+    real = guard._trim
+    guard._trim = lambda pad: calls.append(pad) or real(pad)
+    first, second = connect(server).handshake(), connect(server).handshake()
+    barrier(second, marker)
+    first.close()
+    wait_until(lambda: guard.client_count == 1, what="one client left")
+    assert calls == []  # another client is still served
+    second.close()
+    wait_until(lambda: calls == [0], what="malloc_trim(0) after the last client")
+    assert guard.encoder.kept_bytes == 0
 
 
 def test_guard_logs_under_its_own_logger(served, caplog):

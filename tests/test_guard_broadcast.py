@@ -3,6 +3,7 @@ idle threads end (app.guard.elastic_executor), at the unit level and through a r
 
 from __future__ import annotations
 
+import asyncio
 import gc
 import threading
 
@@ -16,6 +17,7 @@ from viser import _messages
 from app.guard import GuardConfigError, GuardHookError, install_guard, viser_hooks
 from app.guard.broadcast import SharedEncoder
 from app.guard.elastic_executor import ElasticExecutor
+from app.guard.loop_event import LoopBoundEvent
 from tests.ws_client import WsClient, wait_until
 
 
@@ -146,29 +148,49 @@ def guarded():
 
 
 def test_clients_receive_the_same_frames_and_an_intact_mesh(guarded):
+    # Each pose is sent only once every client has the previous one, so all three wait on the same empty
+    # buffer and their next windows hold exactly that message: encoded once, handed to the two others,
+    # however fast the machine is.
     server, guard = guarded
     vertices = np.random.default_rng(0).random((300, 3)).astype(np.float32)
     faces = np.arange(900, dtype=np.uint32).reshape(300, 3) % 300
     server.scene.add_mesh_simple("/mesh", vertices, faces)
+    moving = server.scene.add_frame("/moving")
     origin = f"http://127.0.0.1:{server.get_port()}"
     clients = [WsClient(server.get_port(), origin).handshake() for _ in range(3)]
     frames: list[list[bytes]] = [[] for _ in clients]
+    stop = threading.Event()
 
     def read(i: int) -> None:
-        while len(frames[i]) < 40:
-            frames[i].append(clients[i].ws.recv(timeout=30))
+        while not stop.is_set():
+            try:
+                frames[i].append(clients[i].ws.recv(timeout=0.1))
+            except TimeoutError:
+                continue
+
+    def received(i: int) -> list[dict]:
+        return [m for inner, _ in map(decode, list(frames[i])) for m in inner["messages"]]
+
+    def positions(i: int) -> set[float]:
+        return {m["position"][0] for m in received(i) if m["type"] == "SetPositionMessage" and m["name"] == "/moving"}
 
     threads = [threading.Thread(target=read, args=(i,)) for i in range(3)]
     for t in threads:
         t.start()
-    for k in range(200):
-        server.scene.add_frame("/moving", position=(k * 1e-3, 0.0, 0.0))
-        if not any(t.is_alive() for t in threads):
-            break
-        threading.Event().wait(0.005)
-    for t in threads:
-        t.join(10)
-    assert guard.encoder.shared > 0  # at least one frame went to another client without being encoded again
+    try:
+        wait_until(
+            lambda: all(any(m["type"] == "ReplayDoneMessage" for m in received(i)) for i in range(3)),
+            what="every scene received",
+        )
+        shared_before = guard.encoder.shared
+        for k in range(1, 11):
+            moving.position = (k * 1e-3, 0.0, 0.0)
+            wait_until(lambda k=k: all(k * 1e-3 in positions(i) for i in range(3)), what=f"pose {k} everywhere")
+    finally:
+        stop.set()
+        for t in threads:
+            t.join(30)
+    assert guard.encoder.shared - shared_before >= 2 * 10  # each pose encoded once for three clients
     for client_frames in frames:
         meshes = [
             (m, buffers)
@@ -185,7 +207,9 @@ def test_clients_receive_the_same_frames_and_an_intact_mesh(guarded):
 
 
 def test_initial_scene_is_one_frame_with_each_mesh_sent_once(guarded):
+    # 183 scene messages: more than viser's window of 128, so this needs the guard's enlarged window.
     server, _ = guarded
+    assert viser_hooks.broadcast_buffer(server).max_window_size == viser_hooks.BROADCAST_WINDOW_MESSAGES
     vertices = np.random.default_rng(2).random((3000, 3)).astype(np.float32)
     faces = (np.arange(9000, dtype=np.uint32) % 3000).reshape(3000, 3)
     for ghost in range(3):  # like the ghost arms: the same meshes under several roots, between other nodes
@@ -268,8 +292,14 @@ def test_executor_caps_threads_and_ends_idle_ones():
 
 def test_executor_shutdown_can_cancel_queued_tasks():
     executor = ElasticExecutor(max_workers=1, idle_timeout=1.0)
-    release = threading.Event()
-    running = executor.submit(release.wait, 10)
+    release, started = threading.Event(), threading.Event()
+
+    def hold() -> bool:
+        started.set()
+        return release.wait(30)
+
+    running = executor.submit(hold)
+    started.wait(30)  # the worker has taken the first task: shutdown can only cancel the queued one
     queued = executor.submit(print, "never")
     executor.shutdown(wait=False, cancel_futures=True)
     release.set()
@@ -299,4 +329,54 @@ def test_guard_runs_visers_callbacks_on_its_executor(guarded):
     wait_until(lambda: names, what="connect callback ran")
     assert names[0].startswith("viser-callback-")
     assert server.gui._thread_executor is guard.executor and server.scene._thread_executor is guard.executor
+    client.close()
+
+
+def test_a_buffer_event_set_from_another_thread_is_set_on_its_loop():
+    # viser's push() sets its buffer's event from the render thread; asyncio.Event.set walks the waiters that
+    # the loop thread changes ("deque mutated during iteration"). The guard's event always sets on the loop.
+    loop = asyncio.new_event_loop()
+    runner = threading.Thread(target=loop.run_forever, daemon=True)
+    runner.start()
+    try:
+        event = LoopBoundEvent(loop)
+        setters: list[int] = []
+        set_here = event._set_here
+        event._set_here = lambda: (setters.append(threading.get_ident()), set_here())
+        woke = asyncio.run_coroutine_threadsafe(event.wait(), loop)
+        for _ in range(200):
+            event.set()
+        assert woke.result(timeout=30) is True
+        wait_until(lambda: len(setters) == 200, what="every set ran")
+        assert set(setters) == {runner.ident}
+    finally:
+        loop.call_soon_threadsafe(loop.stop)
+        runner.join(30)
+        loop.close()
+
+
+def test_the_guard_gives_every_buffer_a_thread_safe_wakeup(guarded):
+    server, guard = guarded
+    assert isinstance(viser_hooks.broadcast_buffer(server).message_event, LoopBoundEvent)
+    client = WsClient(server.get_port(), f"http://127.0.0.1:{server.get_port()}").handshake()
+    wait_until(lambda: guard.client_count == 1, what="client served")
+    (state,) = guard._clients.values()
+    assert isinstance(state.connection.get_message_buffer().message_event, LoopBoundEvent)
+    marker = server.gui.add_number("marker", 0)
+    errors: list[BaseException] = []
+
+    def render(offset: int) -> None:  # like the render thread: many pushes from outside the loop
+        try:
+            for i in range(500):
+                marker.value = offset + i
+        except BaseException as exc:  # the test reports any
+            errors.append(exc)
+
+    threads = [threading.Thread(target=render, args=(1000 * k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    assert errors == []
+    client.pump(0.5)
     client.close()

@@ -12,6 +12,8 @@ import sys
 from typing import NoReturn
 from urllib.parse import urlsplit
 
+from app.host_name import is_host_name
+
 EXIT_USAGE = 2
 
 MAX_HOST_LENGTH = 253
@@ -67,8 +69,10 @@ def origin(text: str) -> str:
     slash, an IPv6 host in brackets (``http://[::1]:8080``).
     """
     expected = "expected an origin such as http://192.168.1.5:8080 (http or https, a host, an optional port, no path)"
+    if not text.isprintable() or any(c.isspace() for c in text):
+        raise argparse.ArgumentTypeError(f"invalid origin {text!r}: spaces or control characters; {expected}")
     try:
-        parts = urlsplit(text.strip())
+        parts = urlsplit(text)
         port_number = parts.port  # raises ValueError when out of range or not a number
     except ValueError:
         raise argparse.ArgumentTypeError(f"invalid origin {text!r}: {expected}") from None
@@ -77,6 +81,8 @@ def origin(text: str) -> str:
         problem = f"scheme {parts.scheme!r} is not http or https" if parts.scheme else "no scheme"
     elif not parts.hostname:
         problem = "no host"
+    elif not is_host_name(parts.hostname):
+        problem = f"host {parts.hostname!r} is not a host name or an IP address (no browser sends it)"
     elif parts.username is not None or parts.password is not None:
         problem = "it has a user name"
     elif parts.path not in ("", "/") or parts.query or parts.fragment or text.strip().endswith(("?", "#")):

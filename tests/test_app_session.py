@@ -309,6 +309,7 @@ def test_gamma_at_the_cores_maximum_is_refused_with_a_message_and_reset_recovers
     "command",
     [cmd.SetTarget((float("nan"), 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)), cmd.SetTarget((0.0, 0.0, 0.0), (0.0,) * 4),
      cmd.SetObstaclePose((0.0, float("inf"), 0.0), (1.0, 0.0, 0.0, 0.0)), cmd.UpdateObstacle(radii=(0.1, -1.0, 0.1)),
+     cmd.UpdateObstacle(radii=(0.1, 1e300, 0.1)), cmd.UpdateObstacle(radii=(11.0, 0.1, 0.1)),
      cmd.UpdateObstacle(alpha=float("inf")), cmd.UpdateObstacle(control_points="elbows"),
      cmd.SetTimeScale(0.0), cmd.SetTimeScale(float("nan")), cmd.StepOnce(0)],
 )  # fmt: skip

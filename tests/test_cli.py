@@ -99,6 +99,12 @@ HOST_OPTIONS = ["--robot", "planar_3r", "--ghosts", "none"]
         (["--allow-origin", "http://me@example.org"], r"it has a user name"),
         (["--allow-origin", "http://example.org:99999"], r"invalid origin 'http://example\.org:99999'"),
         (["--allow-origin", "*"], r"invalid origin '\*': no scheme"),
+        # 18.10: origins no browser can send
+        (["--allow-origin", "http://*"], r"invalid origin 'http://\*': host '\*' is not a host name or an IP"),
+        (["--allow-origin", "http://*.example.org"], r"host '\*\.example\.org' is not a host name"),
+        (["--allow-origin", "http://a b:80"], r"invalid origin 'http://a b:80': spaces or control characters"),
+        (["--allow-origin", " http://a.example"], r"spaces or control characters"),
+        (["--allow-origin", "http://a\x00b"], r"invalid origin 'http://a\\x00b': spaces or control characters"),
     ],
 )
 def test_bad_options_are_one_line_and_exit_2(capsys, argv, match):

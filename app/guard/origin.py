@@ -14,6 +14,7 @@ from collections.abc import Iterable
 from urllib.parse import urlsplit
 
 from app.guard.errors import GuardConfigError
+from app.host_name import is_host_name
 
 LOOPBACK_NAMES = ("localhost", "127.0.0.1", "::1")
 """The spellings of "this machine" a browser may use for a server bound to loopback."""
@@ -43,12 +44,16 @@ class Origin:
             GuardConfigError: not an http(s) origin (a path, a query, ``null``, a bad port).
         """
         expected = "expected scheme://host[:port], e.g. http://192.168.1.20:8080"
+        if not text.isprintable() or any(c.isspace() for c in text):
+            raise GuardConfigError(f"invalid origin {text!r}: {expected} (no spaces or control characters)")
         try:
-            parts = urlsplit(text.strip())
+            parts = urlsplit(text)
             port = parts.port
         except ValueError:
             raise GuardConfigError(f"invalid origin {text!r}: {expected}") from None
-        if parts.scheme not in _DEFAULT_PORTS or not parts.hostname or parts.path not in ("", "/"):
+        if parts.scheme not in _DEFAULT_PORTS or not parts.hostname or not is_host_name(parts.hostname):
+            raise GuardConfigError(f"invalid origin {text!r}: {expected}")
+        if parts.path not in ("", "/"):
             raise GuardConfigError(f"invalid origin {text!r}: {expected}")
         if parts.query or parts.fragment or parts.username or parts.password:
             raise GuardConfigError(f"invalid origin {text!r}: {expected}")

@@ -27,6 +27,8 @@ TIME_SCALE_RANGE = (0.05, 2.0)
 SPEED_LIMIT_RANGE = (0.1, 100.0)
 TRAJECTORY_SPEED_RANGE = (0.05, 10.0)
 STEP_COUNT_RANGE = (1, 10_000)
+MAX_OBSTACLE_RADIUS = 10.0
+"""Largest obstacle semi-axis, m (every arm here reaches about 1 m; 1e300 was applied)."""
 OWN_COMMANDS = ("obstacle", "joint_mask", "joint_speed_limit", "position_axes", "joint_limits", "joint_limit_clamp")
 """SimulationParams fields that UpdateParams may not change (they have their own commands, or none)."""
 
@@ -133,7 +135,12 @@ def update_obstacle(s: Session, c: cmd.UpdateObstacle) -> None:
     if c.alpha is not None:
         changes["alpha"] = c.alpha
     if c.radii is not None:
-        changes["radii"] = s.units.from_si(_vector(c.radii, 3, "obstacle radii"))
+        radii = _vector(c.radii, 3, "obstacle radii")
+        if not np.all((radii > 0.0) & (radii <= MAX_OBSTACLE_RADIUS)):  # NaN fails too
+            raise fc.InvalidParameterError(
+                "obstacle radii", c.radii, f"three lengths in (0, {MAX_OBSTACLE_RADIUS:g}] m"
+            )
+        changes["radii"] = s.units.from_si(radii)
     if c.control_points is not None:
         changes["control_points"] = c.control_points
     s.push_params(s.params, s.obstacle.replace(**changes))

@@ -2,8 +2,9 @@
 
 The file is sent with ``save_immediately=True`` (the browser saves it at once; viser's default shows a
 notification with a link to click first). A burst of clicks costs one file: at most one export per client
-is in flight (built and queued), a click meanwhile is dropped. Besides, the websocket guard rate-limits
-the button per browser (``app.demo.Demo`` wires ``guard.rate_limit(panel.gui_export, ...)``).
+is in flight (built and queued), a click meanwhile is dropped, and at most ``MAX_CONCURRENT_EXPORTS`` are
+in flight over all clients (40 connections must not build 40 files at once). Besides, the websocket guard
+rate-limits the button per peer address (``app.demo.Demo`` wires ``guard.rate_limit(panel.gui_export, ...)``).
 """
 
 from __future__ import annotations
@@ -14,6 +15,9 @@ from typing import Any
 
 from app.session.export import run_csv
 from app.session.frame import Frame
+
+MAX_CONCURRENT_EXPORTS = 2
+"""Exports built or queued at once, over all clients."""
 
 
 def file_name(frame: Frame) -> str:
@@ -41,7 +45,8 @@ class Exporter:
         self.latest = latest
         self.sent = 0
         self.dropped = 0
-        """Clicks dropped because that client's previous export was still in flight."""
+        """Clicks dropped because that client's previous export, or ``MAX_CONCURRENT_EXPORTS`` of any, were in
+        flight."""
         self._busy: set[int | None] = set()
         self._lock = threading.Lock()
 
@@ -49,7 +54,7 @@ class Exporter:
         client = getattr(event, "client", None)
         key = None if client is None else client.client_id
         with self._lock:
-            if key in self._busy:
+            if key in self._busy or len(self._busy) >= MAX_CONCURRENT_EXPORTS:
                 self.dropped += 1
                 return
             self._busy.add(key)

@@ -17,7 +17,7 @@ from typing import Any
 
 import viser
 
-from app.session.dispatch import TIME_SCALE_RANGE
+from app.session.dispatch import MAX_OBSTACLE_RADIUS, TIME_SCALE_RANGE
 from app.session.frame import Frame
 from app.view import handlers as h
 from app.view.applicability import CONTROLS, inapplicable
@@ -243,7 +243,9 @@ def _obstacle_folder(p: Panel, frame: Frame) -> None:
             "obstacle gain α_f of eq. (36): the slider is logarithmic, the box takes the value itself",
         )  # fmt: skip
         p.gui_alpha, p.gui_alpha_box = p.alpha.gui_slider, p.alpha.gui_box
-        p.gui_radii = gui.add_vector3("Radii [m]", tuple(float(r) for r in o.radii), min=(0.005,) * 3, step=0.005)
+        p.gui_radii = gui.add_vector3(
+            "Radii [m]", tuple(float(r) for r in o.radii), min=(0.005,) * 3, max=(MAX_OBSTACLE_RADIUS,) * 3, step=0.005
+        )
         bind.bind(p.gui_radii, h.obstacle_radii, lambda f: tuple(float(r) for r in f.obstacle.radii))
         mode = h.label_of(h.CONTROL_POINT_CHOICES, o.control_point_mode)
         p.gui_points = bind.bind(

@@ -37,6 +37,6 @@ def test_at_most_a_few_exports_are_in_flight_over_all_clients():
         release.set()
         for t in clicks:
             t.join(60)
-    assert exporter.sent == MAX_CONCURRENT_EXPORTS
-    exporter.on_click(types.SimpleNamespace(client=Client(99)))  # once they are done, the next one exports
+        assert exporter.sent == MAX_CONCURRENT_EXPORTS
+        exporter.on_click(types.SimpleNamespace(client=Client(99)))  # once they are done, the next one exports
     assert exporter.sent == MAX_CONCURRENT_EXPORTS + 1

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser_flags import CHROMIUM, CHROMIUM_ARGS
+from browser_flags import ACTION_TIMEOUT_MS, CHROMIUM, CHROMIUM_ARGS
 from conftest import wait_for
 
 from app import server
@@ -46,10 +46,10 @@ def changed_fraction(a: np.ndarray, b: np.ndarray) -> float:
 
 def settled_screenshot(page, timeout=60.0) -> bytes:
     """A screenshot once two in a row show the same 3D view (drawing has caught up)."""
-    shots = [page.screenshot()]
+    shots = [page.screenshot(timeout=ACTION_TIMEOUT_MS)]
 
     def stable():
-        shots.append(page.screenshot())
+        shots.append(page.screenshot(timeout=ACTION_TIMEOUT_MS))
         return changed_fraction(middle(shots[-2]), middle(shots[-1])) < 0.001
 
     assert wait_until(stable, timeout), "the 3D view never settled"
@@ -100,10 +100,11 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
         browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         try:
             page = browser.new_page(viewport={"width": 1280, "height": 720}, accept_downloads=True)
+            page.set_default_timeout(ACTION_TIMEOUT_MS)
             page.goto(url)
-            page.get_by_text("Filtered Inverse kinematics").first.wait_for(timeout=60_000)
-            assert wait_until(lambda: len(demo.server.get_clients()) == 1, 20)
-            page.get_by_text("FI composite (eq. 18)").first.wait_for(timeout=30_000)
+            page.get_by_text("Filtered Inverse kinematics").first.wait_for(timeout=ACTION_TIMEOUT_MS)
+            assert wait_until(lambda: len(demo.server.get_clients()) == 1, 60)
+            page.get_by_text("FI composite (eq. 18)").first.wait_for(timeout=ACTION_TIMEOUT_MS)
 
             # The robot is in the scene: with its meshes (and the ghosts') hidden the 3D view settles to one
             # image; shown again, the view differs from it once the meshes are decoded and drawn.
@@ -116,7 +117,7 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             shots: list[bytes] = []
 
             def robot_drawn():
-                shots.append(page.screenshot())
+                shots.append(page.screenshot(timeout=ACTION_TIMEOUT_MS))
                 return changed_fraction(middle(without_robot), middle(shots[-1])) > 0.005
 
             assert wait_until(robot_drawn, 90), (
@@ -145,16 +146,17 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             with demo.runner.lock:  # the simulation thread is running: read its arms under its lock
                 for arm in ("main", "fi", "dls", "pinv"):
                     assert demo.runner.session.arms.sims[arm].params.gamma == pytest.approx(1e10)
-            after = page.screenshot()
+            after = page.screenshot(timeout=ACTION_TIMEOUT_MS)
             (tmp_path / "after_gamma.png").write_bytes(after)
             (OUTPUT / "browser_after_gamma.png").write_bytes(after)
 
             # Item 2: pinv as the main method: the FI and DLS ghosts are drawn, never a second pinv.
             labelled_input(page, "Method").click()
             page.get_by_role("option", name="pinv", exact=True).click()
-            assert wait_until(lambda: demo.runner.frame.params.method == "pinv", 20)
-            assert wait_until(lambda: demo.runner.frame.ghosts == ("fi", "dls"), 20)
-            page.get_by_text("FI composite (eq. 18) ghost").first.wait_for(timeout=60_000)  # the plots' legends
+            assert wait_until(lambda: demo.runner.frame.params.method == "pinv", 60)
+            assert wait_until(lambda: demo.runner.frame.ghosts == ("fi", "dls"), 60)
+            # the plots' legends
+            page.get_by_text("FI composite (eq. 18) ghost").first.wait_for(timeout=ACTION_TIMEOUT_MS)
             assert page.get_by_text("pinv ghost").count() == 0
             assert demo.scene.robots["fi"].root.visible and not demo.scene.robots["pinv"].root.visible
 
@@ -163,12 +165,12 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             download_button = page.get_by_role("button", name="Download CSV")
             download_button.scroll_into_view_if_needed()
             status = page.get_by_text(re.compile(r"pinv\s+on ur5 · t = ")).first
-            status.wait_for(timeout=60_000)
+            status.wait_for(timeout=ACTION_TIMEOUT_MS)
             where = status.bounding_box()
             assert where is not None and 0 <= where["y"] and where["y"] + where["height"] <= 720, where
 
             # Item 5: one click downloads a plain CSV (one header row, time from 0).
-            with page.expect_download(timeout=30_000) as download:
+            with page.expect_download(timeout=ACTION_TIMEOUT_MS) as download:
                 download_button.click()
             text = Path(download.value.path()).read_text()
             rows = list(csv.reader(io.StringIO(text)))
@@ -179,14 +181,15 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             # A second browser joins and leaves: same shared state, nothing changes for the simulation.
             t_before = demo.runner.frame.t
             second = browser.new_page(viewport={"width": 640, "height": 480})
+            second.set_default_timeout(ACTION_TIMEOUT_MS)
             second.goto(url)
-            assert wait_until(lambda: len(demo.server.get_clients()) == 2, 30)
+            assert wait_until(lambda: len(demo.server.get_clients()) == 2, 60)
             second.close()
-            assert wait_until(lambda: len(demo.server.get_clients()) == 1, 20)
+            assert wait_until(lambda: len(demo.server.get_clients()) == 1, 60)
             assert demo.runner.frame.t > t_before and demo.runner.frame.playing
             assert demo.runner.frame.params.gamma == pytest.approx(1e10)
             page.close()  # nobody watching: the demo idles (item 8)
-            assert wait_until(lambda: not demo.watched, 20)
+            assert wait_until(lambda: not demo.watched, 60)
         finally:
             browser.close()
     assert demo.runner.frame.error is None

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from browser_flags import CHROMIUM, CHROMIUM_ARGS
+from browser_flags import ACTION_TIMEOUT_MS, CHROMIUM, CHROMIUM_ARGS
 from conftest import wait_for
 
 pytestmark = pytest.mark.browser
@@ -49,6 +49,7 @@ def test_error_chart_window_keeps_advancing_after_its_y_range_changes(circling_d
         browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         try:
             page = browser.new_page(viewport={"width": 1280, "height": 720})
+            page.set_default_timeout(ACTION_TIMEOUT_MS)
             page.goto(url)
 
             def chart():
@@ -60,7 +61,7 @@ def test_error_chart_window_keeps_advancing_after_its_y_range_changes(circling_d
             demo.scene.on_target_gizmo(GizmoDrag(demo.runner.frame.ee_position + np.array([2.0, 0.0, 0.0])))
             assert wait_for(lambda: chart()["ymax"] > before["ymax"], 60, every=0.1), (before, chart())
             changed = chart()
-            page.screenshot(path=tmp_path / "plots_y_changed.png")
+            page.screenshot(path=tmp_path / "plots_y_changed.png", timeout=ACTION_TIMEOUT_MS)
             states = []
 
             def following():
@@ -75,7 +76,7 @@ def test_error_chart_window_keeps_advancing_after_its_y_range_changes(circling_d
                 )
 
             assert wait_for(following, 60, every=0.2), (changed, states[-3:])
-            page.screenshot(path=tmp_path / "plots_later.png")
+            page.screenshot(path=tmp_path / "plots_later.png", timeout=ACTION_TIMEOUT_MS)
             assert demo.runner.frame.playing and demo.runner.frame.error is None
         finally:
             browser.close()

@@ -38,8 +38,13 @@ rounding of ``P`` itself (``~eps y`` on every mode) would let a mode of K's null
 such steps take F and ``K^T G`` from the SVD of K instead (:func:`fi_core.exact_step.svd_step`): every
 ``F`` mode in [0, 1] by construction, a singular value within rounding of zero treated as zero, so that
 with K frozen ``||Theta - Theta_inf||`` never grows and what K cannot see is kept, up to ``MAX_STIFFNESS``.
-When one Euler step is accurate (``c ||K||_F^2 <= 0.05``: 0.1 % error on the stiffest mode) the ``"auto"``
-integrator takes that single Euler step instead (cheapest); over a batch each element decides for itself.
+When one Euler step is accurate (``c ||K||_F^2 <= 0.05``: at most 0.13 % error on the stiffest mode for the
+right and left laws, 0.53 % for the composite law, whose stiffest mode decays at ``2 gamma sigma^2``) the
+``"auto"`` integrator takes that single Euler step instead (cheapest); over a batch each element decides for
+itself. At the switch the step changes by that error: up to 2.5 % (right, left) and 5 % (composite) of the
+stiffest mode's change over the step (rank-1 K; measured 1.7-2.9 % of the whole step's change on random 6 x 6
+K). A batch element equals the single-robot step to ~1e-11 per step, not bit for bit: with a scalar gain the
+batch shares one squaring count (its stiffest element's), which rounds differently.
 ``"euler"`` takes ``ceil(c ||K||_F^2 / 0.05)`` Euler sub-steps (cost linear in the stiffness; refused beyond
 10^4 sub-steps). A matrix Gamma (SPD, n x n) does not commute with the structure above, so it always uses
 Euler sub-steps sized by ``||Gamma||_2 <= ||Gamma||_inf`` (stable; refused beyond 10^4 sub-steps per
@@ -65,7 +70,8 @@ GAMMA_MAX = 1e12
 """Largest update gain accepted (any unit); the exact integrator's cost grows only with its log."""
 EULER_THRESHOLD = 0.05
 """Stiffness ``gamma dt ||K||_F^2`` up to which one Euler step is used (its error on the stiffest mode is
-then below 0.1 %, so switching between Euler and the exact step at this point is seamless)."""
+then at most 0.13 % for the right and left laws and 0.53 % for the composite one; see the module docstring
+for the jump at the switch)."""
 MAX_STIFFNESS = 1e20
 """Largest ``gamma dt ||K||_F^2`` integrated (the app's sliders reach ~1e18); stiffer steps are refused with
 a message (such a stiffness is a units mistake: every mode of every K the demo meets is then converged in

@@ -4,7 +4,8 @@ Per-robot gains over a batch (a gain sweep): ``gamma``, ``lambda_p``, ``lambda_o
 ``dls_w0`` each take either one scalar (shared by every robot) or a 1-D array of shape (B,), one value per
 robot of a batch simulation whose configuration has shape (B, n). Every array field must have the same B,
 and :class:`~fi_core.Simulation` checks that B matches its batch. Element i of such a batch computes
-exactly what a single-robot simulation with the scalars ``gamma[i]``, ``lambda_p[i]``... computes.
+what a single-robot simulation with the scalars ``gamma[i]``, ``lambda_p[i]``... computes, to ~1e-11 per step
+(the batch's exact step rounds differently; tests check 1e-9 over whole runs).
 """
 
 from __future__ import annotations

@@ -19,7 +19,8 @@ If anything non-finite would be produced the step raises :class:`NumericalError`
 
 A batch: ``q0`` of shape (B, n) simulates B robots at once (one reference; every robot shares the scalar
 parameters, and the gains given as (B,) arrays in :class:`SimulationParams` are per robot). Element i then
-equals a single-robot simulation from ``q0[i]`` with ``params.robot(i)``. More leading axes (..., n) are
+equals a single-robot simulation from ``q0[i]`` with ``params.robot(i)`` to ~1e-11 per step (a scalar-gain
+batch shares one squaring count, so its exact step rounds differently). More leading axes (..., n) are
 accepted with scalar gains.
 """
 

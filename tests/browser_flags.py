@@ -15,7 +15,7 @@ CHROMIUM_ARGS = [
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
 ]  # fmt: skip
 """No sandbox (containers), no GPU, and no network traffic of its own (updates, sync, QUIC)."""
-ACTION_TIMEOUT_MS = 90_000
+ACTION_TIMEOUT_MS = 180_000
 """Deadline of every Playwright action and screenshot, ms: as generous as the tests' polls, so that a loaded
 machine (a CI runner beside other jobs) slows the browser tests without failing them. Every page gets it with
 ``page.set_default_timeout`` right after ``new_page``, and every screenshot gets it explicitly."""

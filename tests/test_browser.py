@@ -44,7 +44,7 @@ def changed_fraction(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.mean(np.abs(a - b) > 25))
 
 
-def settled_screenshot(page, timeout=60.0) -> bytes:
+def settled_screenshot(page, timeout=180.0) -> bytes:
     """A screenshot once two in a row show the same 3D view (drawing has caught up)."""
     shots = [page.screenshot(timeout=ACTION_TIMEOUT_MS)]
 

@@ -155,6 +155,14 @@ def client(port: int, seconds: float, flood: bool) -> None:
                     pass
 
 
+def wait(condition: Any, what: str, timeout: float = 180.0) -> None:
+    end = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > end:
+            raise SystemExit(f"guard_cost: error: {what} not within {timeout:.0f} s")
+        time.sleep(0.1)
+
+
 def rtf_samples(demo: Any, seconds: float) -> list[float]:
     samples, end = [], time.monotonic() + seconds
     while time.monotonic() < end:
@@ -196,21 +204,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f"   guard log lines: {counter.lines}; refused: {guard.refused}; clients: {guard.client_count}")
 
         ctx = multiprocessing.get_context("spawn")
-        viewer = ctx.Process(target=client, args=(server.get_port(), 2 * seconds + 30.0, False), daemon=True)
-        viewer.start()  # the runner builds frames while someone watches
-        time.sleep(8.0)
+        viewer = ctx.Process(target=client, args=(server.get_port(), 2 * seconds + 400.0, False), daemon=True)
+        viewer.start()  # the runner steps while someone watches
+        wait(lambda: guard.client_count >= 1 and demo.runner.frame.rtf > 0, "the viewer served")
         quiet = rtf_samples(demo, seconds)
-        flooder = ctx.Process(target=client, args=(server.get_port(), seconds + 2.0, True), daemon=True)
+        flooder = ctx.Process(target=client, args=(server.get_port(), seconds + 120.0, True), daemon=True)
         flooder.start()
-        time.sleep(1.0)
+        wait(lambda: guard.dropped.get("unregistered", 0) > 0, "the flood started")
         loud = rtf_samples(demo, seconds)
+        flooder.kill()
+        viewer.kill()
         for process in (flooder, viewer):
             process.join(timeout=60.0)
-            if process.is_alive():
-                process.kill()
-                print("   (a client process did not end in time: killed)")
-            elif process.exitcode:
-                print(f"   (a client process died with exit code {process.exitcode})")
         print("\n3. real-time factor, median (min) of 0.25 s samples")
         print(f"   quiet {seconds:.0f} s: {fmt(quiet)}; under a 1 MB flood from an unregistered client: {fmt(loud)}")
         print(f"   guard dropped: {guard.dropped}; load average (1 min): {os.getloadavg()[0]:.1f}")

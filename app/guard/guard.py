@@ -57,7 +57,7 @@ class GuardLimits:
     max_message_bytes: int = 2**20  # bytes
     stall_timeout: float = 15.0  # s
     max_unsent_bytes: int = 64 * 2**20  # bytes
-    register_grace: float = 20.0  # s
+    register_grace: float = 60.0  # s (a loaded machine's browser may take tens of seconds to its first frame)
     log_interval: float = 60.0  # s
 
 

@@ -525,7 +525,7 @@ def test_clients_beyond_the_cap_are_refused():
         clients = [connect(server).handshake() for _ in range(2)]
         assert refused_status(server) == 503
         clients[0].close()
-        wait_until(lambda: guard.client_count == 1, what="a seat freed")
+        wait_until(lambda: guard.client_count == 1 and guard.admission.open_count == 1, what="a seat freed")
         connect(server).handshake().wait_for(lambda m: m["type"] == "ReplayDoneMessage")
     finally:
         server.stop()

@@ -28,6 +28,7 @@ import socket
 import statistics
 import sys
 import time
+import types
 from pathlib import Path
 from typing import Any
 
@@ -70,7 +71,8 @@ def message_table(rounds: int) -> dict[str, float]:
             {"type": "GuiUpdateMessage", "uuid": gui_uuid(slider), "updates": {"value": [0.5] * 110_000}}
         )
         small = msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": gui_uuid(slider), "updates": {"value": 2}})
-        stranger, viewer = ClientState(900, None), ClientState(901, None)
+        sink = types.SimpleNamespace(queue_message=lambda message: None)  # the echo of a dropped value goes nowhere
+        stranger, viewer = ClientState(900, sink), ClientState(901, sink)
         viewer.registered = True
 
         def check(state, raw):

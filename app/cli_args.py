@@ -11,6 +11,7 @@ import ipaddress
 from urllib.parse import urlsplit
 
 from app.arg_parser import EXIT_USAGE, OneLineArgumentParser
+from app.host_name import is_host_name
 
 __all__ = ["EXIT_USAGE", "MAX_HOST_LENGTH", "OneLineArgumentParser", "host", "origin", "port"]
 
@@ -59,8 +60,10 @@ def origin(text: str) -> str:
     slash, an IPv6 host in brackets (``http://[::1]:8080``).
     """
     expected = "expected an origin such as http://192.168.1.5:8080 (http or https, a host, an optional port, no path)"
+    if not text.isprintable() or any(c.isspace() for c in text):
+        raise argparse.ArgumentTypeError(f"invalid origin {text!r}: spaces or control characters; {expected}")
     try:
-        parts = urlsplit(text.strip())
+        parts = urlsplit(text)
         port_number = parts.port  # raises ValueError when out of range or not a number
     except ValueError:
         raise argparse.ArgumentTypeError(f"invalid origin {text!r}: {expected}") from None
@@ -69,6 +72,8 @@ def origin(text: str) -> str:
         problem = f"scheme {parts.scheme!r} is not http or https" if parts.scheme else "no scheme"
     elif not parts.hostname:
         problem = "no host"
+    elif not is_host_name(parts.hostname):
+        problem = f"host {parts.hostname!r} is not a host name or an IP address (no browser sends it)"
     elif parts.username is not None or parts.password is not None:
         problem = "it has a user name"
     elif parts.path not in ("", "/") or parts.query or parts.fragment or text.strip().endswith(("?", "#")):

@@ -7,6 +7,7 @@ one connection are handled in order, so once the marker is applied the bad messa
 
 from __future__ import annotations
 
+import inspect
 import logging
 import math
 import types
@@ -15,6 +16,7 @@ import msgspec
 import numpy as np
 import pytest
 import viser
+from websockets.exceptions import InvalidStatus
 
 from app.guard import (
     GuardConfigError,
@@ -26,6 +28,7 @@ from app.guard import (
     TokenBucket,
     install_guard,
 )
+from app.guard.admission import AdmissionLimits
 from app.guard.viser_hooks import check_hook_points, gui_uuid
 from tests.ws_client import StalledClient, WsClient, gui_value_update, wait_until
 
@@ -86,8 +89,23 @@ def test_hook_points_exist_in_the_pinned_viser(served):
 
 def test_missing_hook_points_fail_loudly():
     stand_in = types.SimpleNamespace(_websock_server=object(), gui=object(), scene=object())
-    with pytest.raises(GuardHookError, match=r"lacks what the websocket guard hooks into.*_client_connect_cb"):
+    with pytest.raises(GuardHookError, match=r"lacks what the websocket guard hooks into.*on_client_connect"):
         install_guard(stand_in)
+
+
+def test_another_viser_version_or_absent_sources_fail_loudly(served, monkeypatch):
+    server, _, _ = served
+    monkeypatch.setattr(viser, "__version__", "1.2.0")
+    with pytest.raises(GuardHookError, match=r"viser 1.1.1 \(installed: 1.2.0\)"):
+        check_hook_points(server)
+    monkeypatch.undo()
+
+    def no_source(function):
+        raise OSError("could not get source code")
+
+    monkeypatch.setattr(inspect, "getsource", no_source)
+    with pytest.raises(GuardHookError, match=r"cannot read the source of viser's .*could not get source code"):
+        check_hook_points(server)
 
 
 def test_the_guard_sees_every_message(served):
@@ -101,17 +119,20 @@ def test_the_guard_sees_every_message(served):
 # -- origin --------------------------------------------------------------------------------------------------
 
 
-def test_foreign_origin_is_refused_and_logged_once(served, caplog):
-    server, guard, marker = served
-    for _ in range(2):
-        evil = connect(server, "http://evil.example")
-        assert evil.wait_closed() == 1008
-    evil = connect(server, "http://evil.example")
-    evil.send(update(marker, 123))  # sent before the close arrives: never applied
-    evil.wait_closed()
+def refused_status(server: viser.ViserServer, origin: str | None = "own") -> int:
+    """The HTTP status a websocket handshake is refused with (fails if a websocket opens)."""
+    with pytest.raises(InvalidStatus) as refused:
+        connect(server, origin)
+    return refused.value.response.status_code
+
+
+def test_foreign_origin_is_refused_in_the_handshake_and_logged_once(served, caplog):
+    server, guard, _ = served
+    for _ in range(3):
+        assert refused_status(server, "http://evil.example") == 403
     lines = [r.getMessage() for r in caplog.records if "evil.example" in r.getMessage()]
     assert len(lines) == 1 and "refused a websocket from origin 'http://evil.example'" in lines[0]
-    assert marker.value == 0 and guard.refused == {"origin": 3}
+    assert guard.refused == {"origin": 3} and guard.client_count == 0
 
 
 @pytest.mark.parametrize(
@@ -134,8 +155,7 @@ def test_own_allowed_and_scriptless_origins_are_served(served, origin):
 )
 def test_near_miss_origins_are_refused(served, origin):
     server, _, _ = served
-    client = connect(server, origin.format(port=server.get_port()))
-    assert client.wait_closed() == 1008
+    assert refused_status(server, origin.format(port=server.get_port())) == 403
 
 
 def test_origin_policy_on_every_interface_accepts_the_address_the_page_came_from():
@@ -147,7 +167,10 @@ def test_origin_policy_on_every_interface_accepts_the_address_the_page_came_from
     assert not OriginPolicy("127.0.0.1", 8080).accepts("http://192.168.1.20:8080", "192.168.1.20:8080")
 
 
-@pytest.mark.parametrize("text", ["evil.example", "ftp://x:1", "http://x:1/path", "http://x:99999", "null", ""])
+@pytest.mark.parametrize(
+    "text",
+    ["evil.example", "ftp://x:1", "http://x:1/path", "http://x:99999", "null", "", "http://*", "http://a b", "http://a\x00"],
+)
 def test_allowed_origins_must_be_origins(text):
     with pytest.raises(GuardConfigError, match=r"invalid origin .*expected scheme://host\[:port\]"):
         Origin.from_text(text)
@@ -411,28 +434,55 @@ def test_clients_that_never_registered_change_nothing(served):
     np.testing.assert_array_equal(gizmo.position, [0.0, 0.0, 0.0])
 
 
+def test_big_values_are_dropped_by_size_before_their_elements_are_walked(served):
+    # A 1 MB list was walked element by element in Python (0.7-2 s each) before the registration check;
+    # now an unregistered sender's message is dropped after reading its type, and a registered one's by the
+    # size its widget can need ("size", not "malformed": the walk never ran).
+    server, guard, marker = served
+    slider = server.gui.add_slider("Λp", 0.0, 10.0, 0.1, 1.0)
+    text = server.gui.add_text("note", "")
+    huge = update(slider, [0.5] * 100_000)
+    stranger = connect(server)  # never registers
+    stranger.send(huge)
+    client = connect(server).handshake()
+    client.send(huge)
+    client.send(update(text, "é" * 1000))  # 1,000 characters of 2 bytes: within the text field's size
+    barrier(client, marker)
+    stranger.handshake()
+    barrier(stranger, marker)
+    assert guard.dropped == {"unregistered": 1, "size": 1} and text.value == "é" * 1000
+
+
 # -- rate limits (13.5) --------------------------------------------------------------------------------------
 
 
-def test_rate_limited_button_runs_burst_then_sustained_rate_per_client(served, clock):
+def test_rate_limited_button_runs_burst_then_sustained_rate_per_peer_address(served, clock):
     server, guard, marker = served
     export = server.gui.add_button("Export CSV")
     runs = []
     export.on_click(lambda event: runs.append(event.client_id))
     guard.rate_limit(export, per_second=0.5, burst=2)
-    first, second = connect(server).handshake(), connect(server).handshake()
+    first = connect(server).handshake()
+    barrier(first, marker)  # viser has registered the client (its notice needs the client handle)
     for _ in range(30):
         first.send(update(export, True))
     barrier(first, marker)
     first.wait_for(lambda m: m["type"] == "NotificationShowMessage" and "Export CSV" in str(m))
-    second.send(update(export, True))  # another client has its own budget
+    assert len(runs) == 2
+    first.close()
+    again = connect(server).handshake()  # a new connection from the same address: no fresh budget
+    again.send(update(export, True))
+    barrier(again, marker)
+    assert len(runs) == 2
+    other = WsClient(server.get_port(), own_origin(server), source="127.0.0.2").handshake()
+    other.send(update(export, True))  # another address has its own budget
     wait_until(lambda: len(runs) == 3, what="2 + 1 exports")
-    clock.now += 2.0  # one more token for the first client
+    clock.now += 2.0  # one more token for the first address
     for _ in range(5):
-        first.send(update(export, True))
+        again.send(update(export, True))
     wait_until(lambda: len(runs) == 4, what="one more export")
-    barrier(first, marker)
-    assert len(runs) == 4 and guard.dropped == {"rate": 28 + 4}
+    barrier(again, marker)
+    assert len(runs) == 4 and guard.dropped == {"rate": 28 + 1 + 4}
 
 
 def test_token_bucket_refills_at_its_rate():
@@ -471,11 +521,11 @@ def test_message_flood_is_cut_to_the_per_client_rate(served, clock):
 def test_clients_beyond_the_cap_are_refused():
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
-        guard = install_guard(server, limits=GuardLimits(max_clients=2))
+        guard = install_guard(server, limits=GuardLimits(admission=AdmissionLimits(max_clients=2)))
         clients = [connect(server).handshake() for _ in range(2)]
-        assert connect(server).wait_closed() == 1008
+        assert refused_status(server) == 503
         clients[0].close()
-        wait_until(lambda: guard.client_count == 1, what="a seat freed")
+        wait_until(lambda: guard.client_count == 1 and guard.admission.open_count == 1, what="a seat freed")
         connect(server).handshake().wait_for(lambda m: m["type"] == "ReplayDoneMessage")
     finally:
         server.stop()
@@ -494,6 +544,38 @@ def test_a_client_that_stops_reading_is_dropped():
         stalled.close()
     finally:
         server.stop()
+
+
+def test_a_client_with_too_much_unread_is_dropped_before_its_stall_timeout():
+    # The clock never moves, so the stall timeout cannot fire: only max_unsent_bytes can drop the client.
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        limits = GuardLimits(stall_timeout=1e9, max_unsent_bytes=2**20)
+        guard = install_guard(server, limits=limits, clock=FakeClock())
+        points = np.random.default_rng(0).random((2_000_000, 3), dtype=np.float32)  # 24 MB
+        server.scene.add_point_cloud("/cloud", points, colors=(255, 0, 0))
+        stalled = StalledClient(server.get_port())
+        wait_until(lambda: guard.refused.get("stalled") == 1, what="the client over max_unsent_bytes dropped")
+        wait_until(lambda: guard.client_count == 0, what="its state released")
+        stalled.close()
+    finally:
+        server.stop()
+
+
+def test_memory_is_given_back_when_the_last_client_leaves(served):
+    server, guard, marker = served
+    assert guard._trim is not None  # glibc (the CI's Linux) has malloc_trim
+    calls = []
+    real = guard._trim
+    guard._trim = lambda pad: calls.append(pad) or real(pad)
+    first, second = connect(server).handshake(), connect(server).handshake()
+    barrier(second, marker)
+    first.close()
+    wait_until(lambda: guard.client_count == 1, what="one client left")
+    assert calls == []  # another client is still served
+    second.close()
+    wait_until(lambda: calls == [0], what="malloc_trim(0) after the last client")
+    assert guard.encoder.kept_bytes == 0
 
 
 def test_guard_logs_under_its_own_logger(served, caplog):

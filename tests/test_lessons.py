@@ -23,12 +23,13 @@ def lessons():
 
 def test_the_bundled_lessons_cover_what_the_issue_asks_for(lessons):
     ids = [lesson.id for lesson in lessons]
-    assert ids == ["singularity", "pinv", "dls", "filtering", "paper"]
+    assert ids == ["singularity", "pinv", "dls", "filtering", "paper", "ellipsoids"]
     paper = lessons[ids.index("paper")]
     assert [step.scene.case for step in paper.steps] == ["case1", "case2", "case3", "case4"]
     singular = lessons[ids.index("singularity")]
     assert {step.scene.preset for step in singular.steps} >= {"elbow singular", "wrist singular", "shoulder singular"}
     assert any(step.scene.filter_view for step in lessons[ids.index("filtering")].steps)
+    assert all(step.scene.ellipsoids for step in lessons[ids.index("ellipsoids")].steps)
     for lesson in lessons:
         for step in lesson.steps:
             assert len(step.text.split()) >= 15, f"{lesson.id}: {step.title!r} says too little"

@@ -71,6 +71,7 @@ def test_every_step_sets_up_its_scene(runner, lesson_id, step):
     ghosts = lesson_player.DEFAULT_GHOSTS if scene.ghosts is None else scene.ghosts
     assert frame.ghosts == tuple(g for g in GHOST_METHODS if g in ghosts)
     assert frame.filter_open == scene.filter_view
+    assert frame.ellipsoid_view[0] == scene.ellipsoids
     assert frame.plots == scene.plots
     if scene.obstacle is not None:
         assert frame.obstacle.enabled == scene.obstacle

@@ -42,7 +42,7 @@ GAINS = {
     "speed": (0.05, 10.0),
 }
 _TEXT_KEYS = ("robot", "preset", "target", "case", "method", "task")
-_SCENE_KEYS = (*_TEXT_KEYS, "ghosts", "obstacle", "filter_view", "plots", *GAINS)
+_SCENE_KEYS = (*_TEXT_KEYS, "ghosts", "obstacle", "filter_view", "ellipsoids", "plots", *GAINS)
 
 
 class LessonError(FiError, ValueError):
@@ -71,6 +71,8 @@ class Scene:
     """Obstacle on/off."""
     filter_view: bool = False
     """Open the filter view."""
+    ellipsoids: bool = False
+    """Draw the per-method ellipsoids (issue 24)."""
     plots: tuple[str, ...] = ()
     """Plots to show (``PLOTS``); empty: all that apply."""
     gains: Mapping[str, float] = field(default_factory=dict)
@@ -205,6 +207,7 @@ def _scene(where: str, raw: dict[str, Any]) -> Scene:
         ghosts=ghosts,
         obstacle=_flag(where, raw, "obstacle") if "obstacle" in raw else None,
         filter_view=_flag(where, raw, "filter_view") if "filter_view" in raw else False,
+        ellipsoids=_flag(where, raw, "ellipsoids") if "ellipsoids" in raw else False,
         plots=_names(where, raw, "plots", PLOTS) if "plots" in raw else (),
         gains=gains,
     )

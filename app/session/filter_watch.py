@@ -64,25 +64,35 @@ class FilterFrame:
 
 
 def analyze_in_si(snapshot: fc.Snapshot, params: fc.SimulationParams, units: Units) -> FilterAnalysis:
-    """The analysis of one step, with K₊ and Θ₊ converted from the session's length unit to metres.
+    """The analysis of one step, with K₊ and Θ₊ converted from the session's length unit to metres
+    (:func:`step_in_si`)."""
+    if units.s == 1.0:
+        return analyze_snapshot(snapshot, params, arrow_scale=1.0)
+    step, params_si = step_in_si(snapshot, params, units)
+    return analyze_snapshot(step, params_si, arrow_scale=1.0)
+
+
+def step_in_si(
+    snapshot: fc.Snapshot, params: fc.SimulationParams, units: Units
+) -> tuple[StepInSi, fc.SimulationParams]:
+    """K, K₊ and Θ₊ of a step, and its parameters, from the session's length unit to metres.
 
     The length rows of K₊ (m per rad) scale by ``units.s``; Θ₊'s matching columns by 1/s; the gains by
     ``units.params_to_si``. The orientation and objective rows are unitless and do not change.
     """
     if units.s == 1.0:
-        return analyze_snapshot(snapshot, params, arrow_scale=1.0)
+        return StepInSi(K=snapshot.K, K_aug=snapshot.K_aug, theta=snapshot.theta), params
     rows = length_rows(params)
     scale = np.ones(snapshot.K_aug.shape[-2])
     scale[:rows] = units.s
     theta = None if snapshot.theta is None else snapshot.theta / scale
     K_aug = snapshot.K_aug * scale[:, None]
     K = snapshot.K * scale[: snapshot.K.shape[-2], None]
-    converted = _Step(K=K, K_aug=K_aug, theta=theta)
-    return analyze_snapshot(converted, units.params_to_si(params), arrow_scale=1.0)
+    return StepInSi(K=K, K_aug=K_aug, theta=theta), units.params_to_si(params)
 
 
 @dataclass(frozen=True)
-class _Step:
+class StepInSi:
     """The three fields of a snapshot that the analysis reads."""
 
     K: np.ndarray

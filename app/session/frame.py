@@ -17,6 +17,7 @@ import fi_core as fc
 from app.session import diagnostics, targets
 from app.session.arms import method_label
 from app.session.diagnostics import Diagnostics
+from app.session.ellipsoid_watch import EllipsoidFrame
 from app.session.filter_watch import FilterFrame
 from app.session.history import HistoryView
 from app.session.joint_limits import JointLimitFrame
@@ -161,6 +162,10 @@ class Frame:
     """Charts shown (names of ``app.lessons.lesson.PLOTS``); empty: all."""
     lesson: LessonFrame | None = None
     """The lesson step shown in the Lesson panel."""
+    ellipsoids: EllipsoidFrame | None = None
+    """Every displayed arm's per-method ellipsoids (None while they are off)."""
+    ellipsoid_view: tuple[bool, str, str] = (False, "velocity", "linear")
+    """The Ellipsoids folder's settings in force: (on, kind, part)."""
 
     @property
     def position_only(self) -> bool:
@@ -266,6 +271,8 @@ class FrameBuilder:
             sweep=s.teaching.sweeps.frame,
             plots=s.teaching.plots,
             lesson=s.teaching.lessons.frame,
+            ellipsoids=s.teaching.ellipsoids.frame,
+            ellipsoid_view=s.teaching.ellipsoids.view,
         )
 
 

@@ -166,6 +166,7 @@ def _rest(s: Any, scene: Scene, apply: Apply, case: bool) -> None:
         apply(s, cmd.SetGhost(ghost, ghost in ghosts))
     apply(s, tc.SetPlots(tuple(scene.plots)))
     apply(s, tc.SetFilterView(scene.filter_view))
+    apply(s, tc.SetEllipsoids(open=scene.ellipsoids))
 
 
 def _preset(name: str | None) -> str:

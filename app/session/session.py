@@ -117,6 +117,8 @@ class Session:
         self._case_titles: dict[str, str] | None = None
         self.last_main_snapshot: fc.Snapshot | None = None
         """The main arm's latest step (the filter view analyses it)."""
+        self.last_snapshots: dict[str, fc.Snapshot] = {}
+        """Every running arm's latest step (the per-method ellipsoids read them)."""
         from app.session.teaching import Teaching  # its sweep imports app.sweep, which imports this module
 
         self.teaching = Teaching()
@@ -160,6 +162,7 @@ class Session:
         ghosts = self.arms.enabled_ghosts if hasattr(self, "arms") else self._ghosts
         self.arms = ArmSet(self.chain, q, self.chain.link_index(ee_link), ee_point, ghosts)
         self.last_main_snapshot = None
+        self.last_snapshots = {}
         self.push_params(self.params, self.obstacle)
 
     def load_model(self, source: str, ee_link: str | None) -> Any:
@@ -274,6 +277,7 @@ class Session:
             self.pause_with_error(str(exc))
             return
         self.last_main_snapshot = snaps["main"]
+        self.last_snapshots = snaps
         if self.recorder.due(snaps["main"].t):
             for name, snap in snaps.items():
                 self.recorder.record(name, snap, self.arms.sims[name].params, self.units, self.arms.offsets[name])

@@ -63,3 +63,12 @@ class SelectLesson:
 class SetUpLessonStep:
     """Apply the scene of the step shown (robot, preset, target or case, method, ghosts, task, gains, obstacle,
     plots, filter view), starting from the robot's defaults."""
+
+
+@dataclass(frozen=True)
+class SetEllipsoids:
+    """Per-method ellipsoids: on/off, "velocity"/"force", "linear"/"angular" rows (None: unchanged)."""
+
+    open: bool | None = None
+    kind: str | None = None
+    part: str | None = None

@@ -39,6 +39,10 @@ def set_filter_view(s: Any, c: tc.SetFilterView) -> None:
     s.teaching.filter.set_open(_flag("filter view", c.open))
 
 
+def set_ellipsoids(s: Any, c: tc.SetEllipsoids) -> None:
+    s.teaching.ellipsoids.set(c.open, c.kind, c.part)
+
+
 def set_plots(s: Any, c: tc.SetPlots) -> None:
     names = tuple(c.names) if isinstance(c.names, (tuple, list)) else (c.names,)
     for name in names:
@@ -111,6 +115,7 @@ def _apply_or_raise(s: Any, command: Any) -> None:
 HANDLERS: dict[type, Callable[[Any, Any], None]] = {
     tc.SetFilterView: set_filter_view,
     tc.SetPlots: set_plots,
+    tc.SetEllipsoids: set_ellipsoids,
     tc.StartSweep: start_sweep,
     tc.CancelSweep: cancel_sweep,
     tc.ApplySweepCell: apply_sweep_cell,

@@ -9,6 +9,7 @@ every :class:`app.session.frame.Frame`.
 
 from __future__ import annotations
 
+from app.session.ellipsoid_watch import EllipsoidWatch
 from app.session.filter_watch import FilterWatch
 from app.session.lesson_player import LessonCursor
 from app.session.sweep_runner import SweepRunner
@@ -23,10 +24,13 @@ class Teaching:
         self.plots: tuple[str, ...] = ()
         """Names of ``app.lessons.lesson.PLOTS`` the plots panel shows; empty: all."""
         self.lessons = LessonCursor()
+        self.ellipsoids = EllipsoidWatch()
+        """The per-method ellipsoids (issue 24)."""
 
     def update(self, session, now: float) -> None:
         """After a batch of steps: the filter view's analysis and the sweep's progress, each at most 10 Hz."""
         self.filter.update(session, now)
+        self.ellipsoids.update(session, now)
         self.sweeps.poll(now)
 
     def close(self) -> None:

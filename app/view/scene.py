@@ -31,6 +31,7 @@ import fi_core as fc
 from app.session.arms import GHOST_METHODS
 from app.session.frame import Frame
 from app.view import camera, handlers
+from app.view.ellipsoid_panel import MethodEllipsoids
 from app.view.filter_panel import FilterArrow
 from app.view.robot_view import RobotView
 
@@ -105,6 +106,8 @@ class Scene:
         self.filter_arrow = FilterArrow(self.server, 0.12 * reach)
         self._nodes = [grid, self.ee_frame, self.target, self.obstacle, self.control_points, self.ellipsoid]
         self._nodes.append(self.filter_arrow)
+        self.method_ellipsoids = MethodEllipsoids(self.server, reach, COLORS)  # issue 24
+        self._nodes.append(self.method_ellipsoids)
         self._nodes += list(self.trails.values())
         self._robot = robot
         self._trail_sent: dict[str, np.ndarray] = {}
@@ -199,6 +202,7 @@ class Scene:
             self._render_obstacle(frame)
             self._render_ellipsoid(frame)
             self.filter_arrow.render(frame.filter)
+            self.method_ellipsoids.render(frame.ellipsoids)
             if trails is not None:
                 self._render_trails(frame, trails)
             elif not self.show_trails:
@@ -246,9 +250,10 @@ class Scene:
                 self.control_points.points = o.points.astype(np.float32)
 
     def _render_ellipsoid(self, frame: Frame) -> None:
-        self.ellipsoid.visible = self.show_ellipsoid
+        shown = self.show_ellipsoid and frame.ellipsoids is None  # the per-method view draws its own
+        self.ellipsoid.visible = shown
         q = frame.arms["main"].q
-        if not self.show_ellipsoid or (self._ellipsoid_q is not None and not _differs(q, self._ellipsoid_q)):
+        if not shown or (self._ellipsoid_q is not None and not _differs(q, self._ellipsoid_q)):
             return
         self._ellipsoid_q = q
         scale, wxyz = manipulability_ellipsoid(frame, self.reach)

@@ -9,6 +9,7 @@ import viser
 
 from app.session.frame import Frame
 from app.view.bindings import Bindings
+from app.view.ellipsoid_panel import EllipsoidPanel
 from app.view.filter_panel import FilterPanel
 from app.view.lesson_panel import LessonPanel
 from app.view.sweep_panel import SweepPanel
@@ -30,14 +31,16 @@ class TeachPanels:
         self.filter = FilterPanel(server.gui, plots_container, bindings, frame)
         self.lessons: LessonPanel | None = None
         self.sweep: SweepPanel | None = None
+        self.ellipsoids: EllipsoidPanel | None = None
 
     def add_folders(self, frame: Frame) -> None:
         """The Lessons and Gain map folders, where the controls are being built."""
         self.lessons = LessonPanel(self._gui, self._bindings, frame)
         self.sweep = SweepPanel(self._gui, self._bindings, frame)
+        self.ellipsoids = EllipsoidPanel(self._gui, self._bindings, frame)  # issue 24
 
     def refresh(self, frame: Frame) -> None:
         self.filter.refresh(frame)
-        for part in (self.lessons, self.sweep):
+        for part in (self.lessons, self.sweep, self.ellipsoids):
             if part is not None:
                 part.refresh(frame)

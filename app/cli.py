@@ -1,7 +1,8 @@
 """The ``fi-demo`` command line.
 
 ``fi-demo [--robot NAME | --urdf PATH [--ee LINK]] [--host H] [--port P] [--allow-origin O]`` starts the demo,
-``fi-demo robots`` lists the bundled robots and ``fi-demo reproduce CASE`` regenerates the paper's figures.
+``fi-demo robots`` lists the bundled robots, ``fi-demo reproduce CASE`` regenerates the paper's figures and
+``fi-demo atlas`` maps the singularities over two joints.
 """
 
 from __future__ import annotations
@@ -27,6 +28,10 @@ def main(argv: list[str] | None = None) -> int:
         from app.sweep import cli as sweep_cli
 
         return sweep_cli.main(argv[1:])
+    if argv and argv[0] == "atlas":
+        from app.atlas import cli as atlas_cli
+
+        return atlas_cli.main(argv[1:])
     if argv and argv[0] == "robots":
         import robots
 

@@ -16,6 +16,7 @@ import numpy as np
 import fi_core as fc
 from app.session import diagnostics, targets
 from app.session.arms import method_label
+from app.session.atlas_watch import AtlasFrame
 from app.session.diagnostics import Diagnostics
 from app.session.ellipsoid_watch import EllipsoidFrame
 from app.session.filter_watch import FilterFrame
@@ -166,6 +167,8 @@ class Frame:
     """Every displayed arm's per-method ellipsoids (None while they are off)."""
     ellipsoid_view: tuple[bool, str, str] = (False, "velocity", "linear")
     """The Ellipsoids folder's settings in force: (on, kind, part)."""
+    atlas: AtlasFrame | None = None
+    """The latest singularity atlas of this robot (None before one is computed)."""
 
     @property
     def position_only(self) -> bool:
@@ -273,6 +276,7 @@ class FrameBuilder:
             lesson=s.teaching.lessons.frame,
             ellipsoids=s.teaching.ellipsoids.frame,
             ellipsoid_view=s.teaching.ellipsoids.view,
+            atlas=s.teaching.atlas.frame,
         )
 
 

@@ -72,3 +72,19 @@ class SetEllipsoids:
     open: bool | None = None
     kind: str | None = None
     part: str | None = None
+
+
+@dataclass(frozen=True)
+class ComputeAtlas:
+    """The singularity atlas of the main arm now over two joints (0-based), ``nx`` x ``ny`` cells."""
+
+    joints: tuple[int, int] = (1, 2)
+    nx: int = 64
+    ny: int = 64
+
+
+@dataclass(frozen=True)
+class MoveToAtlasCell:
+    """Every arm (and the target) to the configuration of cell ``(iy, ix)`` of the atlas in force."""
+
+    cell: tuple[int, int]

@@ -43,6 +43,23 @@ def set_ellipsoids(s: Any, c: tc.SetEllipsoids) -> None:
     s.teaching.ellipsoids.set(c.open, c.kind, c.part)
 
 
+def compute_atlas(s: Any, c: tc.ComputeAtlas) -> None:
+    if s.loading is not None:
+        raise fc.InvalidParameterError("atlas", s.loading, "a moment: the robot or case is still loading")
+    atlas = s.teaching.atlas
+    atlas.compute(s, c.joints, (c.nx, c.ny))
+    s.notice = f"atlas: {atlas.frame.text}"
+
+
+def move_to_atlas_cell(s: Any, c: tc.MoveToAtlasCell) -> None:
+    q = s.teaching.atlas.move_to(s, c.cell)
+    s.notice = s.leave_case() or s.notice
+    s.arms.teleport(q)  # as "Go to preset": every arm there, Theta = 0, the target on the end-effector
+    s.target_to_end_effector()
+    s.recorder.clear()
+    s.notice = f"moved to atlas cell (iy {int(c.cell[0])}, ix {int(c.cell[1])})"
+
+
 def set_plots(s: Any, c: tc.SetPlots) -> None:
     names = tuple(c.names) if isinstance(c.names, (tuple, list)) else (c.names,)
     for name in names:
@@ -116,6 +133,8 @@ HANDLERS: dict[type, Callable[[Any, Any], None]] = {
     tc.SetFilterView: set_filter_view,
     tc.SetPlots: set_plots,
     tc.SetEllipsoids: set_ellipsoids,
+    tc.ComputeAtlas: compute_atlas,
+    tc.MoveToAtlasCell: move_to_atlas_cell,
     tc.StartSweep: start_sweep,
     tc.CancelSweep: cancel_sweep,
     tc.ApplySweepCell: apply_sweep_cell,

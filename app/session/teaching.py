@@ -9,6 +9,7 @@ every :class:`app.session.frame.Frame`.
 
 from __future__ import annotations
 
+from app.session.atlas_watch import AtlasWatch
 from app.session.ellipsoid_watch import EllipsoidWatch
 from app.session.filter_watch import FilterWatch
 from app.session.lesson_player import LessonCursor
@@ -26,11 +27,14 @@ class Teaching:
         self.lessons = LessonCursor()
         self.ellipsoids = EllipsoidWatch()
         """The per-method ellipsoids (issue 24)."""
+        self.atlas = AtlasWatch()
+        """The singularity atlas (issue 24)."""
 
     def update(self, session, now: float) -> None:
         """After a batch of steps: the filter view's analysis and the sweep's progress, each at most 10 Hz."""
         self.filter.update(session, now)
         self.ellipsoids.update(session, now)
+        self.atlas.forget_other_robots(session.model_version)
         self.sweeps.poll(now)
 
     def close(self) -> None:

@@ -8,10 +8,12 @@ from typing import Any
 import viser
 
 from app.session.frame import Frame
+from app.view.atlas_panel import AtlasPanel
 from app.view.bindings import Bindings
 from app.view.ellipsoid_panel import EllipsoidPanel
 from app.view.filter_panel import FilterPanel
 from app.view.lesson_panel import LessonPanel
+from app.view.scene import COLORS
 from app.view.sweep_panel import SweepPanel
 
 
@@ -27,20 +29,23 @@ class TeachPanels:
 
     def __init__(self, server: viser.ViserServer, bindings: Bindings, plots_container: Any, frame: Frame) -> None:
         self._gui = server.gui
+        self._server = server
         self._bindings = bindings
         self.filter = FilterPanel(server.gui, plots_container, bindings, frame)
         self.lessons: LessonPanel | None = None
         self.sweep: SweepPanel | None = None
         self.ellipsoids: EllipsoidPanel | None = None
+        self.atlas: AtlasPanel | None = None
 
     def add_folders(self, frame: Frame) -> None:
         """The Lessons and Gain map folders, where the controls are being built."""
         self.lessons = LessonPanel(self._gui, self._bindings, frame)
         self.sweep = SweepPanel(self._gui, self._bindings, frame)
         self.ellipsoids = EllipsoidPanel(self._gui, self._bindings, frame)  # issue 24
+        self.atlas = AtlasPanel(self._server, self._bindings, frame, COLORS)  # issue 24
 
     def refresh(self, frame: Frame) -> None:
         self.filter.refresh(frame)
-        for part in (self.lessons, self.sweep, self.ellipsoids):
+        for part in (self.lessons, self.sweep, self.ellipsoids, self.atlas):
             if part is not None:
                 part.refresh(frame)

@@ -2,7 +2,7 @@
 
 ``fi-demo [--robot NAME | --urdf PATH [--ee LINK]] [--host H] [--port P] [--allow-origin O]`` starts the demo,
 ``fi-demo robots`` lists the bundled robots, ``fi-demo reproduce CASE`` regenerates the paper's figures and
-``fi-demo atlas`` maps the singularities over two joints.
+``fi-demo atlas`` maps the singularities over two joints, ``fi-demo replay FILE`` plays a recording back.
 """
 
 from __future__ import annotations
@@ -32,6 +32,10 @@ def main(argv: list[str] | None = None) -> int:
         from app.atlas import cli as atlas_cli
 
         return atlas_cli.main(argv[1:])
+    if argv and argv[0] == "replay":
+        from app.replay import cli as replay_cli
+
+        return replay_cli.main(argv[1:])
     if argv and argv[0] == "robots":
         import robots
 

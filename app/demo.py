@@ -144,6 +144,7 @@ class Demo:
             if frame.seq != self._last_seq:
                 self._last_seq = frame.seq  # a frame that fails is not tried again
                 self.scene.render(frame)
+                self.gui.teach.after_render(frame)  # issue 24: a recording's clock
             if panel:
                 self.gui.refresh(frame)
         except Exception as exc:  # the view must keep going whatever one frame did

@@ -1,4 +1,5 @@
-"""``fi-demo [--robot NAME | --urdf PATH [--ee LINK]] [--host H] [--port P] [--allow-origin O] [--scenario NAME]``.
+"""``fi-demo [--robot NAME | --urdf PATH [--ee LINK]] [--host H] [--port P] [--allow-origin O] [--scenario NAME |
+--scenario-file FILE]``.
 
 Starts the browser demo and prints the URL to open. Ctrl-C stops the server and both threads cleanly. A
 bad option (a port out of range, a host that is not an address of this machine, an unknown robot, a bad
@@ -92,6 +93,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="start with this target instead of dragging: "
         + ", ".join(repr(t) for t in targets.TRAJECTORIES)
         + " or one of the paper's cases (case1 .. case4)",
+    )
+    parser.add_argument(
+        "--scenario-file",
+        default=None,
+        metavar="FILE",
+        help="start from a scenario saved from the demo (Record and scenarios folder): its robot, task, gains, "
+        "ghosts, pose, target, obstacle and joint limits",
     )
     parser.add_argument(
         "--ghosts",
@@ -189,6 +197,10 @@ def start(args: argparse.Namespace, *, guarded: bool = True) -> tuple[Any, Any]:
             )
         runner.submit(SetTargetSource(args.scenario))
         runner.process_pending()
+    if getattr(args, "scenario_file", None) is not None:
+        if args.scenario is not None:
+            raise DemoError("--scenario and --scenario-file exclude each other (a scenario file sets its own target)")
+        load_scenario_file(runner, args.scenario_file)
     check_listen(args.host, args.port)
     server, guard = open_server(args.host, args.port, tuple(args.allowed_origins or ()), guarded=guarded)
     choices: dict[str, tuple[str, str | None]] = {name: (name, None) for name in robots.available()}
@@ -198,6 +210,30 @@ def start(args: argparse.Namespace, *, guarded: bool = True) -> tuple[Any, Any]:
     demo = Demo(server, runner, choices, guard=guard)
     demo.start()
     return server, demo
+
+
+def load_scenario_file(runner: Any, path_text: str) -> None:
+    """Set up the scenario file at ``path_text`` on the runner (before the server starts).
+
+    Raises:
+        DemoError: the file cannot be read, is not a scenario, or holds a value the session refuses.
+    """
+    import robots
+    from app.session import scenario_file
+    from app.session.teach_commands import LoadScenario
+
+    try:
+        content = Path(path_text).expanduser().read_bytes()
+    except OSError as exc:
+        raise DemoError(f"cannot read --scenario-file {path_text!r}: {exc.strerror or exc}") from None
+    try:
+        scenario_file.parse_scenario(content, tuple(robots.available()))
+    except scenario_file.ScenarioFileError as exc:
+        raise DemoError(f"--scenario-file {path_text!r}: {exc}") from None
+    runner.submit(LoadScenario(content))
+    frame = runner.settle()
+    if frame.notice is not None and frame.notice.startswith(("rejected", "command failed", "could not load")):
+        raise DemoError(f"--scenario-file {path_text!r}: {frame.notice}")
 
 
 def model_source(args: argparse.Namespace) -> tuple[str, str | None]:

@@ -106,13 +106,13 @@ def set_up(s: Any, scene: Scene, apply: Apply) -> None:
     """
     if scene.case is not None:
         apply(s, cmd.LoadCase(scene.case))
-        _then(s, lambda: _rest(s, scene, apply, case=True))
+        after_load(s, lambda: _rest(s, scene, apply, case=True))
         return
     label = _robot_label(s, scene.robot)
     if label != s.robot_label or s.case.setup is not None:
         apply(s, cmd.SwitchRobot(label))
         if s.pending:
-            _then(s, lambda: _rest(s, scene, apply, case=False))
+            after_load(s, lambda: _rest(s, scene, apply, case=False))
             return
     _rest(s, scene, apply, case=False)
 
@@ -123,7 +123,7 @@ def _robot_label(s: Any, robot: str | None) -> str:
     return next((label for label, source in s.robot_choices.items() if tuple(source) == (robot, None)), robot)
 
 
-def _then(s: Any, after: Callable[[], None]) -> None:
+def after_load(s: Any, after: Callable[[], None]) -> None:
     """Run ``after`` once the background load just requested is installed (if it is)."""
     for number, install in list(s.pending.items()):
 

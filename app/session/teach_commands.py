@@ -88,3 +88,17 @@ class MoveToAtlasCell:
     """Every arm (and the target) to the configuration of cell ``(iy, ix)`` of the atlas in force."""
 
     cell: tuple[int, int]
+
+
+@dataclass(frozen=True)
+class SetArmConfiguration:
+    """Every arm to joint positions ``q`` (rad; m for a prismatic joint), Θ = 0, the target on the end-effector."""
+
+    q: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class LoadScenario:
+    """Set up a scenario file's content (``app.session.scenario_file``): its robot, task, gains, pose, target..."""
+
+    content: bytes

@@ -15,7 +15,7 @@ import numpy as np
 import fi_core as fc
 from app.lessons.lesson import PLOTS
 from app.session import commands as cmd
-from app.session import dispatch, lesson_player, sweep_runner
+from app.session import dispatch, lesson_player, scenario_file, sweep_runner
 from app.session import teach_commands as tc
 from app.sweep import grid as grid_mod
 
@@ -58,6 +58,28 @@ def move_to_atlas_cell(s: Any, c: tc.MoveToAtlasCell) -> None:
     s.target_to_end_effector()
     s.recorder.clear()
     s.notice = f"moved to atlas cell (iy {int(c.cell[0])}, ix {int(c.cell[1])})"
+
+
+def set_arm_configuration(s: Any, c: tc.SetArmConfiguration) -> None:
+    n = s.chain.n_dof
+    try:
+        q = np.asarray(c.q, dtype=float)
+    except (TypeError, ValueError):
+        q = np.full(n + 1, np.nan)
+    if q.shape != (n,) or not np.all(np.isfinite(q)) or np.any(np.abs(q) > 4 * np.pi):
+        raise fc.InvalidParameterError("configuration", c.q, f"{n} finite joint positions within ±4π")
+    s.notice = s.leave_case() or s.notice
+    s.arms.teleport(q)
+    s.target_to_end_effector()
+    s.recorder.clear()
+
+
+def load_scenario(s: Any, c: tc.LoadScenario) -> None:
+    import robots
+
+    scenario = scenario_file.parse_scenario(c.content, tuple(robots.available()))
+    scenario_file.set_up(s, scenario, _apply_or_raise)
+    s.notice = f"scenario: {scenario.data['robot']}" + (" (loading...)" if s.pending else "")
 
 
 def set_plots(s: Any, c: tc.SetPlots) -> None:
@@ -135,6 +157,8 @@ HANDLERS: dict[type, Callable[[Any, Any], None]] = {
     tc.SetEllipsoids: set_ellipsoids,
     tc.ComputeAtlas: compute_atlas,
     tc.MoveToAtlasCell: move_to_atlas_cell,
+    tc.SetArmConfiguration: set_arm_configuration,
+    tc.LoadScenario: load_scenario,
     tc.StartSweep: start_sweep,
     tc.CancelSweep: cancel_sweep,
     tc.ApplySweepCell: apply_sweep_cell,

@@ -13,6 +13,7 @@ from app.view.bindings import Bindings
 from app.view.ellipsoid_panel import EllipsoidPanel
 from app.view.filter_panel import FilterPanel
 from app.view.lesson_panel import LessonPanel
+from app.view.record_panel import RecordPanel
 from app.view.scene import COLORS
 from app.view.sweep_panel import SweepPanel
 
@@ -36,6 +37,8 @@ class TeachPanels:
         self.sweep: SweepPanel | None = None
         self.ellipsoids: EllipsoidPanel | None = None
         self.atlas: AtlasPanel | None = None
+        self.record: RecordPanel | None = None
+        self._frame = frame
 
     def add_folders(self, frame: Frame) -> None:
         """The Lessons and Gain map folders, where the controls are being built."""
@@ -43,9 +46,16 @@ class TeachPanels:
         self.sweep = SweepPanel(self._gui, self._bindings, frame)
         self.ellipsoids = EllipsoidPanel(self._gui, self._bindings, frame)  # issue 24
         self.atlas = AtlasPanel(self._server, self._bindings, frame, COLORS)  # issue 24
+        self.record = RecordPanel(self._server, self._bindings.submit, lambda: self._frame, COLORS)  # issue 24
+
+    def after_render(self, frame: Frame) -> None:
+        """After each frame shown in the scene (the render thread): the recording's clock and plot board."""
+        self._frame = frame
+        if self.record is not None:
+            self.record.after_render(frame)
 
     def refresh(self, frame: Frame) -> None:
         self.filter.refresh(frame)
-        for part in (self.lessons, self.sweep, self.ellipsoids, self.atlas):
+        for part in (self.lessons, self.sweep, self.ellipsoids, self.atlas, self.record):
             if part is not None:
                 part.refresh(frame)

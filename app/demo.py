@@ -98,6 +98,7 @@ class Demo:
             # either would slow everyone (issue 13, item 5). A person never clicks these faster.
             guard.rate_limit(self.gui.gui_robot, per_second=ROBOT_SWITCHES_PER_S, burst=3)
             guard.rate_limit(self.gui.gui_export, per_second=EXPORTS_PER_S, burst=2)
+            self.gui.teach.rate_limit(guard)  # issue 24: atlas, recordings, scenarios
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._last_seq = frame.seq

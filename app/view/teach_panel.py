@@ -1,5 +1,6 @@
-"""The teaching and tuning panels of issue 10, built and refreshed together: the filter view (in the plots
-panel, above the charts), the Lessons and the Gain map folders (in the controls)."""
+"""The teaching and tuning panels of issues 10 and 24, built and refreshed together: the filter view (in the
+plots panel, above the charts), the Lessons, Gain map, Ellipsoids, Singularity atlas and Record and scenarios
+folders (in the controls)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,11 @@ from app.view.lesson_panel import LessonPanel
 from app.view.record_panel import RecordPanel
 from app.view.scene import COLORS
 from app.view.sweep_panel import SweepPanel
+
+ATLAS_PER_S = 0.5
+"""Sustained atlas computations per browser and second (after a burst of 2)."""
+FILES_PER_S = 0.2
+"""Sustained recording and scenario downloads or loads per browser and second (after a burst of 2)."""
 
 
 class TeachPanels:
@@ -47,6 +53,15 @@ class TeachPanels:
         self.ellipsoids = EllipsoidPanel(self._gui, self._bindings, frame)  # issue 24
         self.atlas = AtlasPanel(self._server, self._bindings, frame, COLORS)  # issue 24
         self.record = RecordPanel(self._server, self._bindings.submit, lambda: self._frame, COLORS)  # issue 24
+
+    def rate_limit(self, guard: Any) -> None:
+        """Per browser, the controls that start heavy work: an atlas (it holds the simulation thread ~0.1 s per
+        64 x 64 cells), a recording's download, a scenario's download or load (a robot switch)."""
+        if self.atlas is not None:
+            guard.rate_limit(self.atlas.gui_compute, per_second=ATLAS_PER_S, burst=2)
+        if self.record is not None:
+            for handle in (self.record.gui_stop, self.record.gui_save, self.record.gui_load):
+                guard.rate_limit(handle, per_second=FILES_PER_S, burst=2)
 
     def after_render(self, frame: Frame) -> None:
         """After each frame shown in the scene (the render thread): the recording's clock and plot board."""

@@ -63,7 +63,7 @@ def test_ellipsoids_at_a_singularity_and_a_click_on_the_atlas(running_demo, tmp_
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         try:
-            page = browser.new_page(viewport={"width": 1024, "height": 640}, accept_downloads=True)
+            page = browser.new_page(viewport={"width": 1280, "height": 720}, accept_downloads=True)
             page.set_default_timeout(TIMEOUT)
             page.goto(url, timeout=TIMEOUT)
             page.get_by_text("Filtered Inverse kinematics").first.wait_for(timeout=TIMEOUT)
@@ -157,7 +157,7 @@ def test_ellipsoids_at_a_singularity_and_a_click_on_the_atlas(running_demo, tmp_
             player.start()
             try:
                 fetched = []
-                replay = browser.new_page(viewport={"width": 1024, "height": 640})
+                replay = browser.new_page(viewport={"width": 1280, "height": 720})
                 replay.on("response", lambda r: fetched.append((r.url, r.status)))
                 replay.goto(player.url("127.0.0.1"), timeout=TIMEOUT)
                 slider = replay.get_by_role("slider").first

@@ -69,3 +69,20 @@ def test_a_flood_of_robot_switches_from_one_client_is_rate_limited(demo):
     wait_until(lambda: _lambda_p_applied(demo, 11.0), what="barrier applied")
     assert sum(demo.guard.dropped.values()) >= 20 - 3, demo.guard.dropped  # the burst passes, the rest not
     client.close()
+
+
+def test_a_flood_of_atlas_computations_is_rate_limited(demo):
+    """Issue 24: each atlas holds the simulation thread; 20 clicks from one raw websocket compute 2 or 3."""
+    server, demo = demo
+    client = _client(server).handshake()
+    atlas = demo.gui.teach.atlas
+    client.send(_update(atlas.gui_cells, 8))
+    for _ in range(20):
+        client.send(_update(atlas.gui_compute, True))
+    client.send(_update(demo.gui.gui_lambda_p, 11.0))  # a barrier: handled after the clicks
+    wait_until(lambda: _lambda_p_applied(demo, 11.0), what="barrier applied")
+    wait_until(lambda: demo.runner.frame.atlas is not None, what="an atlas computed")
+    computed = demo.runner.session.teaching.atlas.computed
+    assert 1 <= computed <= 3, computed  # the burst of 2 (and at most one more at 0.5/s), not 20
+    assert sum(demo.guard.dropped.values()) >= 20 - 3, demo.guard.dropped
+    client.close()

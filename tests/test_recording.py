@@ -16,6 +16,7 @@ import zipfile
 import numpy as np
 import pytest
 import viser
+from fake_clock import FakeClock
 
 import robots
 from app.demo import Demo
@@ -159,14 +160,6 @@ def test_the_demo_starts_from_a_scenario_file(tmp_path, ur5, start_demo):
 
 
 # ---------------------------------------------------------------------------------------------- recordings
-class FakeClock:
-    def __init__(self) -> None:
-        self.now = 100.0
-
-    def __call__(self) -> float:
-        return self.now
-
-
 @pytest.fixture
 def demo(ur5):
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
@@ -179,7 +172,7 @@ def demo(ur5):
 def _record(demo, seconds: float) -> tuple[str, bytes]:
     """Record ``seconds`` of the scene (on a fake clock), stop, and return the file the browser got."""
     panel = demo.gui.teach.record
-    clock = FakeClock()
+    clock = FakeClock(100.0)
     panel.recorder.clock = clock
     sent = []
     demo.server.send_file_download = lambda name, data, save_immediately=False: sent.append((name, data))

@@ -9,6 +9,7 @@ import re
 import numpy as np
 import pytest
 import viser
+from fake_clock import FakeClock
 
 import fi_core as fc
 from app.demo import Demo
@@ -16,14 +17,6 @@ from app.session import commands as cmd
 from app.session import teach_commands as tc
 from app.session.runner import Runner
 from app.view.ellipsoid_panel import CLOSED_TEXT, KINEMATIC_SCALE, METHOD_SCALE, MIN_SEMI
-
-
-class FakeClock:
-    def __init__(self) -> None:
-        self.now = 0.0
-
-    def __call__(self) -> float:
-        return self.now
 
 
 @pytest.fixture

@@ -11,7 +11,9 @@ Starts the demo in-process on the UR5 (DLS and pinv ghosts), opens it in Debian'
 * computes a 64 x 64 atlas of the shoulder lift x elbow, lets the arms run the line through the singularity
   for a few seconds (their paths on the atlas), opens the Singularity atlas folder and frames the board.
 
-Each PNG is re-encoded with a 128-colour palette to stay under 200 kB.
+The simulation is paused while the script works the panel (an idle page answers at once; one whose scene
+changes 60 times a second, with software WebGL on a busy machine, only after minutes). Each PNG is
+re-encoded with a 128-colour palette to stay under 200 kB.
 """
 
 from __future__ import annotations
@@ -79,12 +81,11 @@ def main() -> int:
                     and {"main", "pinv", "dls"} <= set(f.arms)
                     and f.arms["main"].sigma_min < 1e-2
                     and f.arms["pinv"].produced[0] > 0.99
-                    and runner.frame.t > 2.5
                 )
 
             wait(stretched, 300, "the arm to stretch out at its elbow singularity")
             runner.submit(cmd.SetPlaying(False))
-            page.get_by_text("Ellipsoids", exact=True).first.click(timeout=TIMEOUT)
+            page.get_by_text("Ellipsoids", exact=True).first.dispatch_event("click", timeout=TIMEOUT)
             page.get_by_text("pinv ghost: pinv").first.wait_for(timeout=TIMEOUT)
             f = runner.frame.ellipsoids
             reach = runner.frame.robot.geometry.reach
@@ -103,8 +104,10 @@ def main() -> int:
             runner.submit(cmd.ApplyPreset("home"))
             runner.submit(cmd.SetTargetSource("line through singularity"))
             runner.submit(tc.ComputeAtlas((1, 2), 64, 64))
-            wait(lambda: runner.frame.atlas is not None and runner.frame.t > 4.0, 300, "an atlas and 4 s of paths")
-            page.get_by_text("Singularity atlas", exact=True).first.click(timeout=TIMEOUT)
+            start = runner.process_pending().t
+            wait(lambda: runner.frame.atlas is not None and runner.frame.t - start > 4.0, 300, "an atlas, 4 s of paths")
+            runner.submit(cmd.SetPlaying(False))  # an idle page answers at once (software WebGL is slow)
+            page.get_by_text("Singularity atlas", exact=True).first.dispatch_event("click", timeout=TIMEOUT)
             image = page.locator("img[src^='blob:']").first
             image.wait_for(timeout=TIMEOUT)
             image.scroll_into_view_if_needed(timeout=TIMEOUT)

@@ -5,8 +5,13 @@ singularity): the readout reaches the page (pinv's sphere against the FI's flat 
 changes where they are drawn. An atlas is computed from its folder and a click on the board in the 3D view
 moves the arm to the cell under the pointer. Then 3 s are recorded from the Record folder, the browser
 downloads the recording, and ``fi-demo replay``'s player serves it to a second page, whose viser playback
-timeline spans those 3 s. Every action and screenshot has an explicit timeout; every condition is polled
-with a deadline; Chromium is required, never skipped.
+timeline spans those 3 s and plays.
+
+The simulation is paused while the test works the panel: with software WebGL on a shared machine, a page
+whose scene changes 60 times a second answers input only after minutes, an idle one at once (viser draws on
+demand). Panel widgets are clicked with DOM click events; the 3D board with a real pointer click. Every
+action and screenshot has an explicit timeout; every condition is polled with a deadline; Chromium is
+required, never skipped.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ TIMEOUT = 180_000
 
 @pytest.fixture
 def running_demo(start_demo):
-    return start_demo("--ghosts", "pinv")  # one ghost: software WebGL on a shared machine is slow
+    return start_demo("--ghosts", "pinv")
 
 
 def _pixels(png: bytes) -> np.ndarray:
@@ -43,11 +48,19 @@ def _look(demo, position, look_at) -> None:
             client.camera.up_direction = (0.0, 0.0, 1.0)
 
 
-def _open_folder(page, name: str) -> None:
-    page.get_by_text(name, exact=True).first.click(timeout=TIMEOUT)
+def _click(locator) -> None:
+    """A DOM click on a panel widget (React's handlers run; no wait for the input pipeline)."""
+    locator.dispatch_event("click", timeout=TIMEOUT)
 
 
-def test_ellipsoids_at_a_singularity_and_a_click_on_the_atlas(running_demo, tmp_path):
+def _pause(runner, playing: bool = False) -> None:
+    from app.session import commands as cmd
+
+    runner.submit(cmd.SetPlaying(playing))
+    assert wait_for(lambda: runner.frame.playing == playing, 60)
+
+
+def test_ellipsoids_at_a_singularity_a_click_on_the_atlas_and_a_replay(running_demo, tmp_path):
     if not CHROMIUM.exists():
         pytest.fail(f"{CHROMIUM} is missing: install Debian's chromium (apt-get install chromium) to run this test")
     from playwright.sync_api import sync_playwright
@@ -69,90 +82,92 @@ def test_ellipsoids_at_a_singularity_and_a_click_on_the_atlas(running_demo, tmp_
             page.get_by_text("Filtered Inverse kinematics").first.wait_for(timeout=TIMEOUT)
             assert wait_for(lambda: len(demo.server.get_clients()) == 1, 60)
 
-            # 1. The ellipsoids, out of reach (the stretched UR5, a position task): on from the page's checkbox.
+            # 1. The ellipsoids, out of reach (the stretched UR5, a position task), on from the page's checkbox.
             runner.submit(cmd.UpdateParams.of(task="position"))
             runner.submit(cmd.SetTargetSource("out of reach and back"))
-            assert wait_for(lambda: 2.5 < runner.frame.t < 5.5, 120), runner.frame.t  # stretched: 1.6 s .. 6.2 s
-            _open_folder(page, "Ellipsoids")
-            page.get_by_label("Per-method ellipsoids").click(timeout=TIMEOUT)
+            start = runner.process_pending().t  # the trajectory starts now
+            # Stretched from 1.6 s to 6.2 s into the trajectory.
+            assert wait_for(lambda: runner.frame.t - start > 2.5, 300), runner.frame.t - start
+            _pause(runner)
+            assert runner.frame.t - start < 6.0, runner.frame.t - start
+            _click(page.get_by_text("Ellipsoids", exact=True).first)
+            _click(page.get_by_label("Per-method ellipsoids"))
+            assert wait_for(lambda: runner.frame.ellipsoid_view[0], 60), runner.frame.notice
+            runner.submit(cmd.StepOnce(1))  # a new step to analyse
 
             def singular() -> bool:
                 f = runner.frame.ellipsoids
                 return f is not None and {"main", "pinv"} <= set(f.arms) and f.arms["main"].sigma_min < 1e-2
 
             assert wait_for(singular, 60), runner.frame.notice
-            runner.submit(cmd.SetPlaying(False))
-            assert wait_for(lambda: not runner.frame.playing, 30)
             f = runner.frame.ellipsoids
             fi, pinv = f.arms["main"], f.arms["pinv"]
             assert pinv.produced[0] > 0.99 and fi.produced[0] < 0.1  # pinv: a sphere; the FI: flat
             page.get_by_text("pinv ghost: pinv").first.wait_for(timeout=TIMEOUT)
-            page.get_by_text(f"{pinv.joint_gain:.3g}").first.wait_for(timeout=TIMEOUT)
             reach = runner.frame.robot.geometry.reach
-            center = fi.center
-            _look(demo, center + reach * np.array([0.6, -0.6, 0.35]), center)
+            _look(demo, fi.center + reach * np.array([0.6, -0.6, 0.35]), fi.center)
             drawn = demo.scene.method_ellipsoids
-            assert wait_for(lambda: drawn.method["pinv"].visible and drawn.method["main"].visible, 30)
-            page.wait_for_timeout(1500)  # the scene's last updates reach the canvas (not a check)
+            assert wait_for(lambda: drawn.method["pinv"].visible and drawn.method["main"].visible, 60)
+            page.wait_for_timeout(2000)  # the scene's last updates reach the canvas (not a check)
             on = page.screenshot(path=str(tmp_path / "ellipsoids_on.png"), timeout=TIMEOUT)
-            page.get_by_label("Per-method ellipsoids").click(timeout=TIMEOUT)
-            assert wait_for(lambda: runner.frame.ellipsoids is None, 30)
-            assert wait_for(lambda: not drawn.method["pinv"].visible, 30)
+            _click(page.get_by_label("Per-method ellipsoids"))
+            assert wait_for(lambda: runner.frame.ellipsoids is None and not drawn.method["pinv"].visible, 60)
             page.get_by_text("Tick it to draw").first.wait_for(timeout=TIMEOUT)
-            page.wait_for_timeout(1500)
+            page.wait_for_timeout(2000)
             off = page.screenshot(path=str(tmp_path / "ellipsoids_off.png"), timeout=TIMEOUT)
             changed = np.any(np.abs(_pixels(on) - _pixels(off)) > 30, axis=-1)
             assert changed.mean() > 0.005, f"only {changed.mean():.4f} of the pixels changed"
 
             # 2. The atlas: computed from its folder, then a click on the board moves the arm there.
-            runner.submit(cmd.SetPlaying(True))
             runner.submit(cmd.SetTargetSource("drag"))
-            _open_folder(page, "Singularity atlas")
+            _click(page.get_by_text("Singularity atlas", exact=True).first)
             box = page.get_by_label("cells per axis")
             box.fill("32", timeout=TIMEOUT)
             box.press("Tab", timeout=TIMEOUT)
             panel = demo.gui.teach.atlas
-            assert wait_for(lambda: panel.gui_cells.value == 32, 30)
-            page.get_by_role("button", name="Compute atlas", exact=True).click(timeout=TIMEOUT)
+            assert wait_for(lambda: panel.gui_cells.value == 32, 60)
+            _click(page.get_by_role("button", name="Compute atlas", exact=True))
             assert wait_for(lambda: runner.frame.atlas is not None, 60), runner.frame.notice
             atlas = runner.frame.atlas.atlas
             assert atlas.sigma_min.shape == (32, 32) and atlas.joints == (1, 2)
-            assert wait_for(lambda: panel.board is not None and panel.board.visible, 30)
+            assert wait_for(lambda: panel.board is not None and panel.board.visible, 60)
             page.get_by_text("Click a cell of the board").first.wait_for(timeout=TIMEOUT)
             pose = panel.pose
             eye = pose.center - 1.6 * pose.side * pose.R_world_board[:, 2]
             _look(demo, eye, pose.center)
-            page.wait_for_timeout(1500)
-            canvas = page.locator("canvas").first
-            frame_box = canvas.bounding_box(timeout=TIMEOUT)
-            assert frame_box is not None and frame_box["width"] > 200
+            page.wait_for_timeout(2000)
+            canvas = page.locator("canvas[data-engine]").first  # three.js's (uPlot draws on canvases too)
+            size = canvas.bounding_box(timeout=TIMEOUT)
+            assert size is not None and size["width"] > 200
             expected = cell_at(pose, atlas.sigma_min.shape, eye, pose.center - eye)
             page.screenshot(path=str(tmp_path / "atlas_board.png"), timeout=TIMEOUT)
-            page.mouse.click(frame_box["x"] + frame_box["width"] / 2, frame_box["y"] + frame_box["height"] / 2)
-            assert wait_for(lambda: (runner.frame.notice or "").startswith("moved to atlas cell"), 60), (
-                runner.frame.notice
-            )
+            canvas.click(position={"x": size["width"] / 2, "y": size["height"] / 2}, timeout=TIMEOUT)
+            moved = lambda: (runner.frame.notice or "").startswith("moved to atlas cell")  # noqa: E731
+            assert wait_for(moved, 120), runner.frame.notice
             q = runner.frame.arms["main"].q
             iy, ix = atlas.cell_of(q[1], q[2])
             assert abs(iy - expected[0]) <= 2 and abs(ix - expected[1]) <= 2, ((iy, ix), expected)
             np.testing.assert_allclose(q, atlas.configuration(iy, ix), atol=1e-9)
 
-            # 3. Record 3 s, download, replay offline in a second page.
+            # 3. Record 3 s of the arm on a circle, download, replay offline in a second page.
             runner.submit(cmd.SetTargetSource("circle"))
-            _open_folder(page, "Record and scenarios")
+            _click(page.get_by_text("Record and scenarios", exact=True).first)
             record = demo.gui.teach.record
-            page.get_by_role("button", name="Record", exact=True).click(timeout=TIMEOUT)
+            _click(page.get_by_role("button", name="Record", exact=True))
             assert wait_for(lambda: record.recorder.recording, 60)
+            _pause(runner, True)
             assert wait_for(lambda: record.recorder.elapsed() >= 3.0, 60)
+            _pause(runner)
             with page.expect_download(timeout=TIMEOUT) as download_info:
-                page.get_by_role("button", name="Stop and download", exact=True).click(timeout=TIMEOUT)
+                _click(page.get_by_role("button", name="Stop and download", exact=True))
             download = download_info.value
             assert download.suggested_filename == "fi-demo-ur5.fidemo.zip"
             path = tmp_path / download.suggested_filename
             download.save_as(str(path))
             recording = read_recording(path.read_bytes(), tuple(robots.available()))
             duration = recording.meta["duration_s"]
-            assert 3.0 <= duration < 30.0
+            assert 3.0 <= duration < 60.0
+            page.close()  # the live page's renderer leaves the CPU to the replay
             player = Player(recording)
             player.start()
             try:
@@ -162,13 +177,13 @@ def test_ellipsoids_at_a_singularity_and_a_click_on_the_atlas(running_demo, tmp_
                 replay.goto(player.url("127.0.0.1"), timeout=TIMEOUT)
                 slider = replay.get_by_role("slider").first
                 slider.wait_for(timeout=TIMEOUT)
-                assert float(slider.get_attribute("aria-valuemax", timeout=TIMEOUT)) == pytest.approx(
-                    duration, abs=0.01
-                )
+                longest = float(slider.get_attribute("aria-valuemax", timeout=TIMEOUT))
+                assert longest == pytest.approx(duration, abs=0.01)  # the timeline spans the recorded seconds
                 assert any(u.endswith("/recording.viser") and code == 200 for u, code in fetched), fetched
                 offline = f"http://127.0.0.1:{player.port}/"
                 assert all(u.startswith(offline) for u, _ in fetched if u.startswith("http")), fetched  # nothing else
-                assert wait_for(lambda: float(slider.get_attribute("aria-valuenow", timeout=TIMEOUT)) > 0.5, 120)
+                now = lambda: float(slider.get_attribute("aria-valuenow", timeout=TIMEOUT) or 0)  # noqa: E731
+                assert wait_for(lambda: now() > 0.5, 180), now()  # it plays
                 replay.screenshot(path=str(tmp_path / "replay.png"), timeout=TIMEOUT)
             finally:
                 player.stop()

@@ -1,8 +1,9 @@
 """The ``fi-demo`` command line.
 
 ``fi-demo [--robot NAME | --urdf PATH [--ee LINK]] [--host H] [--port P] [--allow-origin O]`` starts the demo,
-``fi-demo robots`` lists the bundled robots, ``fi-demo reproduce CASE`` regenerates the paper's figures and
-``fi-demo sweep [...]`` sweeps a scenario over a grid of two gains (``app.sweep.cli``, its own ``--help``).
+``fi-demo robots`` lists the bundled robots, ``fi-demo reproduce CASE`` regenerates the paper's figures,
+``fi-demo sweep [...]`` sweeps a scenario over a grid of gains (``app.sweep.cli``, its own ``--help``),
+``fi-demo atlas`` maps the singularities over two joints, ``fi-demo replay FILE`` plays a recording back.
 """
 
 from __future__ import annotations
@@ -28,6 +29,14 @@ def main(argv: list[str] | None = None) -> int:
         from app.sweep import cli as sweep_cli
 
         return sweep_cli.main(argv[1:])
+    if argv and argv[0] == "atlas":
+        from app.atlas import cli as atlas_cli
+
+        return atlas_cli.main(argv[1:])
+    if argv and argv[0] == "replay":
+        from app.replay import cli as replay_cli
+
+        return replay_cli.main(argv[1:])
     if argv and argv[0] == "robots":
         import robots
 

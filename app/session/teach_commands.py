@@ -63,3 +63,42 @@ class SelectLesson:
 class SetUpLessonStep:
     """Apply the scene of the step shown (robot, preset, target or case, method, ghosts, task, gains, obstacle,
     plots, filter view), starting from the robot's defaults."""
+
+
+@dataclass(frozen=True)
+class SetEllipsoids:
+    """Per-method ellipsoids: on/off, "velocity"/"force", "linear"/"angular" rows (None: unchanged)."""
+
+    open: bool | None = None
+    kind: str | None = None
+    part: str | None = None
+
+
+@dataclass(frozen=True)
+class ComputeAtlas:
+    """The singularity atlas of the main arm now over two joints (0-based), ``nx`` x ``ny`` cells."""
+
+    joints: tuple[int, int] = (1, 2)
+    nx: int = 64
+    ny: int = 64
+
+
+@dataclass(frozen=True)
+class MoveToAtlasCell:
+    """Every arm (and the target) to the configuration of cell ``(iy, ix)`` of the atlas in force."""
+
+    cell: tuple[int, int]
+
+
+@dataclass(frozen=True)
+class SetArmConfiguration:
+    """Every arm to joint positions ``q`` (rad; m for a prismatic joint), Θ = 0, the target on the end-effector."""
+
+    q: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class LoadScenario:
+    """Set up a scenario file's content (``app.session.scenario_file``): its robot, task, gains, pose, target..."""
+
+    content: bytes

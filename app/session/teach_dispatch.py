@@ -16,7 +16,7 @@ import numpy as np
 import fi_core as fc
 from app.lessons.lesson import PLOTS
 from app.session import commands as cmd
-from app.session import dispatch, lesson_player, sweep_runner
+from app.session import dispatch, lesson_player, scenario_file, sweep_runner
 from app.session import teach_commands as tc
 from app.sweep import grid as grid_mod
 
@@ -38,6 +38,49 @@ def _count(name: str, value: Any) -> int:
 
 def set_filter_view(s: Any, c: tc.SetFilterView) -> None:
     s.teaching.filter.set_open(_flag("filter view", c.open))
+
+
+def set_ellipsoids(s: Any, c: tc.SetEllipsoids) -> None:
+    s.teaching.ellipsoids.set(c.open, c.kind, c.part)
+
+
+def compute_atlas(s: Any, c: tc.ComputeAtlas) -> None:
+    if s.loading is not None:
+        raise fc.InvalidParameterError("atlas", s.loading, "a moment: the robot or case is still loading")
+    atlas = s.teaching.atlas
+    atlas.compute(s, c.joints, (c.nx, c.ny))
+    s.notice = f"atlas: {atlas.frame.text}"
+
+
+def move_to_atlas_cell(s: Any, c: tc.MoveToAtlasCell) -> None:
+    q = s.teaching.atlas.move_to(s, c.cell)
+    s.notice = s.leave_case() or s.notice
+    s.arms.teleport(q)  # as "Go to preset": every arm there, Theta = 0, the target on the end-effector
+    s.target_to_end_effector()
+    s.recorder.clear()
+    s.notice = f"moved to atlas cell (iy {int(c.cell[0])}, ix {int(c.cell[1])})"
+
+
+def set_arm_configuration(s: Any, c: tc.SetArmConfiguration) -> None:
+    n = s.chain.n_dof
+    try:
+        q = np.asarray(c.q, dtype=float)
+    except (TypeError, ValueError):
+        q = np.full(n + 1, np.nan)
+    if q.shape != (n,) or not np.all(np.isfinite(q)) or np.any(np.abs(q) > 4 * np.pi):
+        raise fc.InvalidParameterError("configuration", c.q, f"{n} finite joint positions within ±4π")
+    s.notice = s.leave_case() or s.notice
+    s.arms.teleport(q)
+    s.target_to_end_effector()
+    s.recorder.clear()
+
+
+def load_scenario(s: Any, c: tc.LoadScenario) -> None:
+    import robots
+
+    scenario = scenario_file.parse_scenario(c.content, tuple(robots.available()))
+    scenario_file.set_up(s, scenario, _apply_or_raise)
+    s.notice = f"scenario: {scenario.data['robot']}" + (" (loading...)" if s.pending else "")
 
 
 def set_plots(s: Any, c: tc.SetPlots) -> None:
@@ -113,6 +156,11 @@ def _apply_or_raise(s: Any, command: Any) -> None:
 HANDLERS: dict[type, Callable[[Any, Any], None]] = {
     tc.SetFilterView: set_filter_view,
     tc.SetPlots: set_plots,
+    tc.SetEllipsoids: set_ellipsoids,
+    tc.ComputeAtlas: compute_atlas,
+    tc.MoveToAtlasCell: move_to_atlas_cell,
+    tc.SetArmConfiguration: set_arm_configuration,
+    tc.LoadScenario: load_scenario,
     tc.StartSweep: start_sweep,
     tc.CancelSweep: cancel_sweep,
     tc.ApplySweepCell: apply_sweep_cell,

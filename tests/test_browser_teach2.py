@@ -176,7 +176,8 @@ def test_ellipsoids_at_a_singularity_a_click_on_the_atlas_and_a_replay(running_d
                 replay.on("response", lambda r: fetched.append((r.url, r.status)))
                 replay.goto(player.url("127.0.0.1"), timeout=TIMEOUT)
                 # viser's playback bar: play/pause, the time box, the timeline scrubber, the speed ("1x").
-                replay.get_by_text("1x", exact=True).first.wait_for(timeout=TIMEOUT)
+                # (the speed label is in the DOM from the start, but hidden until its menu opens)
+                replay.get_by_text("1x", exact=True).first.wait_for(state="attached", timeout=TIMEOUT)
                 time_box = replay.locator("input").first
                 time_box.wait_for(timeout=TIMEOUT)
                 assert float(time_box.input_value(timeout=TIMEOUT)) >= 0.0

@@ -36,6 +36,11 @@ Teaching and tuning:
 * :mod:`~app.session.filter_watch`: the filter view's numbers, at most 10 times a second;
 * :mod:`~app.session.sweep_runner`: the gain map of the live session (one :mod:`app.sweep` job at a time);
 * :mod:`~app.session.lesson_player`: which lesson step is shown, and setting its scene up by commands.
+* :mod:`~app.session.ellipsoid_watch`: the per-method ellipsoids of every displayed arm, at most 10 times a
+  second;
+* :mod:`~app.session.atlas_watch`: the singularity atlas over two joints of the main arm, and moving there;
+* :mod:`~app.session.recording_file` and :mod:`~app.session.scenario_file`: a recorded demonstration (a zip)
+  and a setup (JSON), written and read back with one clear error per bad file.
 
 A test imports every module here in a fresh interpreter and checks that viser was not loaded;
 ``tests/test_code_shape.py`` checks that this list names every module.

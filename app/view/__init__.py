@@ -19,7 +19,10 @@ Widgets:
 * :mod:`~app.view.joint_limit_controls`: the Joint limits folder and its margin chart;
 * :mod:`~app.view.exporter`: the Export button (one CSV download);
 * :mod:`~app.view.teach_panel`: the teaching panels together: :mod:`~app.view.filter_panel` (the filter
-  view), :mod:`~app.view.sweep_panel` (the gain map), :mod:`~app.view.lesson_panel` (the lessons);
+  view), :mod:`~app.view.sweep_panel` (the gain map), :mod:`~app.view.lesson_panel` (the lessons),
+  :mod:`~app.view.ellipsoid_panel` (the per-method ellipsoids), :mod:`~app.view.atlas_panel` (the
+  singularity atlas and its board) and :mod:`~app.view.record_panel` (record, save and load a scenario), with
+  :mod:`~app.view.plot_board` (the plots drawn into the scene while recording);
 * :mod:`~app.view.plots`: the live charts (units, ticks that show magnitudes), drawn with
   :mod:`~app.view.uplot_chart`.
 

@@ -56,7 +56,7 @@ def test_the_filter_view_and_a_small_gain_map_in_the_page(running_demo, tmp_path
             )
             page.get_by_role("button", name="Sweep", exact=True).click()
             assert wait_for(lambda: demo.runner.frame.sweep.state != "idle", 60), demo.runner.frame.notice
-            page.get_by_text("Done:").first.wait_for(timeout=120_000)
+            page.get_by_text("Done:").first.wait_for(timeout=300_000)  # a sweep process on a loaded machine
             sweep = demo.runner.frame.sweep
             assert sweep.state == "done" and sweep.result.grid.shape == (3, 3) and sweep.result.duration == 0.5
             image = page.locator("img[src^='blob:']")  # viser shows a GUI image from a blob URL

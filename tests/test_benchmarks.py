@@ -18,6 +18,7 @@ TABLE = {
     "app_soak": "summary ur5:",
     "app_step_cost": "| ur5 |",
     "core_benchmark": "One closed-loop step (Simulation.step)",
+    "guard_cost": "real-time factor, median (min)",
     "idle_cpu": "| ur5 |",
     "joint_limits_benchmark": "objective+clamp",
     "load": "broadcast frames encoded / sent again",
@@ -27,6 +28,12 @@ TABLE = {
     "urdf_load_budget": "cycle below the root",
 }
 """A line of each script's table (the last part it prints, where it has several)."""
+OWN_SMOKE_TEST = {
+    "atlas": "tests/test_atlas_bench.py",
+    "ik": "tests/test_solve_ik_extras.py",
+    "sweep_scale": "tests/test_sweep_scale_bench.py",
+}
+"""Scripts whose ``--quick`` run is smoke-tested beside their feature's tests (with their own arguments)."""
 TIMEOUT = 1200.0  # s: a hang guard for a loaded machine, not a speed claim
 
 
@@ -37,7 +44,10 @@ def _run(args: list[str], timeout: float = TIMEOUT) -> subprocess.CompletedProce
 
 def test_every_script_is_listed():
     scripts = {p.stem for p in (ROOT / "benchmarks").glob("*.py")} - HELPERS
-    assert scripts == set(TABLE)
+    assert scripts == set(TABLE) | set(OWN_SMOKE_TEST)
+    for script, test in OWN_SMOKE_TEST.items():
+        text = (ROOT / test).read_text()
+        assert f"benchmarks/{script}.py" in text or f"from benchmarks import {script}" in text, (script, test)
 
 
 @pytest.mark.parametrize(

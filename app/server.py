@@ -10,7 +10,9 @@ the server starts.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import errno
+import io
 import logging
 import signal
 import socket
@@ -311,7 +313,10 @@ def open_server(host: str, port: int, allowed_origins: tuple[str, ...], *, guard
 
     from app.guard import install_guard
 
-    server = viser.ViserServer(host=host, port=port, verbose=False)
+    # viser prints its own URL banner as soon as it listens, before any widget exists: a script (or a
+    # person) that opened that URL would meet a half-built demo. Ours is printed once the demo is ready.
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host=host, port=port, verbose=False)
     if port != 0 and server.get_port() != port:  # lost a race for the port
         server.stop()
         raise DemoError(f"port {port} on {host} is already in use (choose another one with --port)")
@@ -346,7 +351,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         sigint = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
         try:
             demo.stop()
-            server.stop()
+            with contextlib.redirect_stdout(io.StringIO()):  # viser's "(viser) Server stopped": ours follows
+                server.stop()
         finally:
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)

@@ -202,8 +202,10 @@ def integrate_theta(
         return _euler(theta, K, gamma_e, dt, law, 1)
     if integrator == "euler":
         return _euler(theta, K, gamma_e, dt, law, _euler_substeps(integrator, y))
-    exact = _exact_batch(theta, K, c, y, law, y_each, bound) if y > SVD_STIFFNESS else exact_batch(
-        theta, K, c, y, law, y_each
+    exact = (
+        _exact_batch(theta, K, c, y, law, y_each, bound)
+        if y > SVD_STIFFNESS
+        else exact_batch(theta, K, c, y, law, y_each)
     )
     if integrator == "auto":
         # Each element takes the step a single robot would take: one Euler step where its own stiffness

@@ -127,4 +127,7 @@ def test_command_prints_the_url_and_stops_cleanly_on_ctrl_c():
             proc.kill()
     reader.join(5)
     assert "fi-demo: stopped" in "".join(lines)
+    # Only our lines: viser's own banner shows the URL before the demo is built (a page opened then met a
+    # half-built demo), so every line is ours.
+    assert all(line.startswith("fi-demo: ") for line in lines), lines
     assert "Traceback" not in proc.stderr.read()

@@ -169,7 +169,17 @@ def test_origin_policy_on_every_interface_accepts_the_address_the_page_came_from
 
 @pytest.mark.parametrize(
     "text",
-    ["evil.example", "ftp://x:1", "http://x:1/path", "http://x:99999", "null", "", "http://*", "http://a b", "http://a\x00"],
+    [
+        "evil.example",
+        "ftp://x:1",
+        "http://x:1/path",
+        "http://x:99999",
+        "null",
+        "",
+        "http://*",
+        "http://a b",
+        "http://a\x00",
+    ],
 )
 def test_allowed_origins_must_be_origins(text):
     with pytest.raises(GuardConfigError, match=r"invalid origin .*expected scheme://host\[:port\]"):

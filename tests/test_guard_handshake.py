@@ -205,3 +205,25 @@ def test_a_client_that_never_sends_its_camera_message_is_closed_after_the_grace(
     wait_until(lambda: guard.client_count == 1, what="its slot freed")
     viewer.pump(0.5)
     assert not viewer.closed and guard.refused == {"unregistered": 1}
+
+
+def test_a_client_that_connected_before_the_guard_is_closed_and_its_reconnect_is_guarded_and_served():
+    # viser listens from its constructor on: a page can connect before install_guard runs (fi-demo once printed
+    # viser's URL banner at that instant). That connection skipped the origin check, so it is closed; the
+    # browser reconnects through the guard and receives what is added later.
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        port = server.get_port()
+        early = WsClient(port, "http://evil.example").handshake()  # a foreign page: no guard yet to refuse it
+        early.pump(0.5)
+        assert not early.closed
+        guard = install_guard(server)
+        assert early.wait_closed(timeout=60.0) is not None
+        with pytest.raises(InvalidStatus, match="403"):
+            WsClient(port, "http://evil.example")
+        viewer = WsClient(port, f"http://127.0.0.1:{port}").handshake()
+        wait_until(lambda: guard.client_count == 1, what="the reconnect served")
+        server.gui.add_button("Added after the guard")
+        viewer.wait_for(lambda m: m.get("props", {}).get("label") == "Added after the guard", timeout=60.0)
+    finally:
+        server.stop()

@@ -55,7 +55,7 @@ def test_kill_9_of_the_server_ends_the_gain_map_worker_and_its_children(cluster)
     try:
         port = None
         for line in server.stdout:  # "fi-demo: ur5 running, open http://127.0.0.1:PORT"
-            match = re.search(r"http://127\.0\.0\.1:(\d+)", line)
+            match = re.search(r"running, open http://127\.0\.0\.1:(\d+)", line)
             if match:
                 port = int(match.group(1))
                 break

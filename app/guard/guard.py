@@ -277,6 +277,7 @@ def install_guard(
     viser_hooks.on_disconnect(server, guard._on_disconnect)
     viser_hooks.share_broadcast_encoding(server, guard.encoder)
     viser_hooks.replace_thread_executor(server, guard.executor)
+    viser_hooks.close_connections_made_before(server)
     return guard
 
 

@@ -12,6 +12,8 @@ viser object. The private surface, and why each piece is needed:
                                                            disconnect callbacks and message buffers)
 ``WebsockServer._live_connections``                        a client's ``websockets`` connection: its
                                                            ``recv`` is wrapped, its frame size lowered
+``WebsockServer.disconnect_all_clients``                   (public) closing connections that predate the
+                                                           guard
 ``WebsockServer._background_event_loop``                   the loop, to find the ``websockets`` server
                                                            whose ``process_request`` refuses handshakes
 ``GuiApi._gui_input_handle_from_uuid``, ``handle._impl``   a widget from the uuid a message names, and
@@ -84,6 +86,7 @@ def check_hook_points(server: viser.ViserServer) -> None:
         "WebsockServer.on_client_connect": getattr(websock, "on_client_connect", None),
         "WebsockServer.on_client_disconnect": getattr(websock, "on_client_disconnect", None),
         "WebsockServer._live_connections": getattr(websock, "_live_connections", None),
+        "WebsockServer.disconnect_all_clients": getattr(websock, "disconnect_all_clients", None),
         "WebsockServer.get_message_buffer": getattr(websock, "get_message_buffer", None),
         "WebsockServer._background_event_loop": getattr(websock, "_background_event_loop", None),
         "GuiApi._gui_input_handle_from_uuid": getattr(server.gui, "_gui_input_handle_from_uuid", None),
@@ -204,6 +207,21 @@ def make_wakeups_threadsafe(buffer: Any, loop: Any) -> None:
     if old.is_set():
         new._set_here()  # nobody waits yet: setting it from this thread is safe
     buffer.message_event = new
+    # A producer that already waits on the old event (a client that connected between viser's listen and the
+    # guard's install) would wait on it forever: wake it on the loop, so that its next wait is on the new one.
+    try:
+        loop.call_soon_threadsafe(old.set)
+    except RuntimeError:  # the loop is closed: nobody waits
+        pass
+
+
+def close_connections_made_before(server: viser.ViserServer) -> None:
+    """Close every websocket already open: it connected before the guard existed, so it skipped the guard.
+
+    viser listens from its constructor on, so a browser (or a script) can slip in before the guard is
+    installed. viser's client reconnects by itself, and the new connection goes through the guard.
+    """
+    _websock(server).disconnect_all_clients()
 
 
 def broadcast_buffer(server: viser.ViserServer) -> Any:

@@ -98,7 +98,7 @@ class Demo:
             # either would slow everyone. A person never clicks these faster.
             guard.rate_limit(self.gui.gui_robot, per_second=ROBOT_SWITCHES_PER_S, burst=3)
             guard.rate_limit(self.gui.gui_export, per_second=EXPORTS_PER_S, burst=2)
-            self.gui.teach.rate_limit(guard)  # issue 24: atlas, recordings, scenarios
+            self.gui.teach.rate_limit(guard)  # the atlas, recordings and scenarios
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._last_seq = frame.seq
@@ -145,7 +145,7 @@ class Demo:
             if frame.seq != self._last_seq:
                 self._last_seq = frame.seq  # a frame that fails is not tried again
                 self.scene.render(frame)
-                self.gui.teach.after_render(frame)  # issue 24: a recording's clock
+                self.gui.teach.after_render(frame)  # a recording's clock
             if panel:
                 self.gui.refresh(frame)
         except Exception as exc:  # the view must keep going whatever one frame did

@@ -14,15 +14,14 @@ import contextlib
 import errno
 import io
 import logging
-import signal
 import socket
 import sys
-import threading
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from app import cli_args
+from app.stop_signals import StopSignals
 from fi_core import FiError
 
 DEFAULT_ROBOT = "ur5"
@@ -98,20 +97,12 @@ def build_parser() -> argparse.ArgumentParser:
         + " or one of the paper's cases (case1 .. case4)",
     )
     cluster = parser.add_mutually_exclusive_group()
-    cluster.add_argument(
-        "--workers",
-        type=cli_args.workers,
-        default=None,
-        metavar="N",
-        help="run the Gain map's tiles on a local Dask cluster of N processes (needs the [cluster] extra)",
-    )
-    cluster.add_argument(
-        "--scheduler",
-        type=cli_args.scheduler,
-        default=None,
-        metavar="ADDRESS",
-        help="run the Gain map's tiles on the Dask cluster at ADDRESS, e.g. tcp://10.0.0.5:8786 ([cluster] extra)",
-    )
+    for flag, kind, metavar, where in (
+        ("--workers", cli_args.workers, "N", "a local Dask cluster of N processes"),
+        ("--scheduler", cli_args.scheduler, "ADDRESS", "the Dask cluster at ADDRESS, e.g. tcp://10.0.0.5:8786"),
+    ):
+        help_ = f"run the Gain map's tiles on {where} (needs the [cluster] extra)"
+        cluster.add_argument(flag, type=kind, default=None, metavar=metavar, help=help_)
     parser.add_argument(
         "--scenario-file",
         default=None,
@@ -336,31 +327,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     except DemoError as exc:
         print(f"fi-demo: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    stop = threading.Event()
-    previous = signal.signal(signal.SIGTERM, lambda *_: stop.set()) if _main_thread() else None
-    for url in urls(args.host, server.get_port()):
-        print(f"fi-demo: {demo.runner.model.name} running, open {url}", flush=True)
-    print("fi-demo: press Ctrl-C to stop", flush=True)
-    try:
-        while not stop.wait(0.5):
-            pass
-    except KeyboardInterrupt:
-        pass
-    finally:
-        # A second Ctrl-C while shutting down must not end in a traceback: ignore it until we are done.
-        sigint = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+
+    def stop() -> None:
+        demo.stop()
+        with contextlib.redirect_stdout(io.StringIO()):  # viser's "(viser) Server stopped": ours follows
+            server.stop()
+
+    with StopSignals() as signals:
+        for url in urls(args.host, server.get_port()):
+            print(f"fi-demo: {demo.runner.model.name} running, open {url}", flush=True)
+        print("fi-demo: press Ctrl-C to stop", flush=True)
         try:
-            demo.stop()
-            with contextlib.redirect_stdout(io.StringIO()):  # viser's "(viser) Server stopped": ours follows
-                server.stop()
+            signals.wait()
         finally:
-            if previous is not None:
-                signal.signal(signal.SIGTERM, previous)
-            if sigint is not None:
-                signal.signal(signal.SIGINT, sigint)
+            signals.shut_down(stop)
     print("fi-demo: stopped", flush=True)
     return 0
-
-
-def _main_thread() -> bool:
-    return threading.current_thread() is threading.main_thread()

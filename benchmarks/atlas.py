@@ -1,4 +1,4 @@
-"""What the singularity atlas costs: σ_min and w over a grid of two joints, in one batched call (issue 24).
+"""What the singularity atlas costs: σ_min and w over a grid of two joints, in one batched call.
 
 For each robot and grid, :func:`fi_core.singularity_atlas.compute_atlas` runs ``--repeats`` times (after one
 warm-up); the table gives the median and the fastest wall time, the time per cell and the share of the

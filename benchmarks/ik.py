@@ -128,44 +128,28 @@ def make_targets(robot: robots.RobotModel, counts: tuple[int, int, int], seed: i
 
 
 # ---------------------------------------------------------------------- solvers
-@dataclass(frozen=True)
-class Outcome:
-    """One solve, as the benchmark sees it."""
-
-    q: np.ndarray
-    claimed: bool
-    """The solver's own verdict."""
-    seconds: float
-    reason: str = ""
-
-
-def fi_demo_solver(robot: robots.RobotModel, method: str) -> Callable[[np.ndarray], Outcome]:
-    def solve(T: np.ndarray) -> Outcome:
-        t0 = time.process_time()
+# Each solver maps a (4, 4) target to a pm.IkResult; run_all times the call (CPU seconds).
+def fi_demo_solver(robot: robots.RobotModel, method: str) -> Callable[[np.ndarray], pm.IkResult]:
+    def solve(T: np.ndarray) -> pm.IkResult:
         result = fc.solve_ik(robot.chain, T, robot.q_default, method=method, tol=TOL)
-        seconds = time.process_time() - t0
-        return Outcome(result.q, bool(result.success), seconds, str(result.reason))
+        return pm.IkResult(result.q, int(result.iterations), bool(result.success), str(result.reason))
 
     return solve
 
 
-def rtb_solver(robot: robots.RobotModel, kin: pm.RtbKinematics) -> Callable[[np.ndarray], Outcome]:
-    def solve(T: np.ndarray) -> Outcome:
-        t0 = time.process_time()
-        result = pm.rtb_ik(kin, robot, T, TOL)
-        return Outcome(result.q, result.converged, time.process_time() - t0)
+def rtb_solver(robot: robots.RobotModel, kin: pm.RtbKinematics) -> Callable[[np.ndarray], pm.IkResult]:
+    def solve(T: np.ndarray) -> pm.IkResult:
+        return pm.rtb_ik(kin, robot, T, TOL)
 
     return solve
 
 
-def pink_solver(robot, pink, pin, kin: pm.PinocchioKinematics) -> Callable[[np.ndarray], Outcome]:
-    def solve(T: np.ndarray) -> Outcome:
+def pink_solver(robot, pink, pin, kin: pm.PinocchioKinematics) -> Callable[[np.ndarray], pm.IkResult]:
+    def solve(T: np.ndarray) -> pm.IkResult:
         def error(T_now: np.ndarray) -> float:
             return pm.pose_error(T, T_now[:3, 3], T_now[:3, :3])
 
-        t0 = time.process_time()
-        result = pm.pink_ik(pink, pin, kin, robot, T, error, TOL)
-        return Outcome(result.q, result.converged, time.process_time() - t0)
+        return pm.pink_ik(pink, pin, kin, robot, T, error, TOL)
 
     return solve
 
@@ -173,11 +157,11 @@ def pink_solver(robot, pink, pin, kin: pm.PinocchioKinematics) -> Callable[[np.n
 def pinocchio_dls_solver(robot: robots.RobotModel, pin, kin: pm.PinocchioKinematics) -> Callable:
     """The hand-written loop: Pinocchio FK + Jacobian, log3 error, constant-damping DLS, 1 rad step cap."""
 
-    def solve(T: np.ndarray) -> Outcome:
-        t0 = time.process_time()
+    def solve(T: np.ndarray) -> pm.IkResult:
         R_t, p_t = T[:3, :3], T[:3, 3]
         q = np.array(robot.q_default, dtype=float)
         converged = False
+        updates = 0
         for _ in range(DLS_ITERATIONS):
             J = pin.computeFrameJacobian(kin.model, kin.data, q, kin.frame, pin.LOCAL_WORLD_ALIGNED)
             M = kin.data.oMf[kin.frame]
@@ -188,7 +172,8 @@ def pinocchio_dls_solver(robot: robots.RobotModel, pin, kin: pm.PinocchioKinemat
             dq = J.T @ np.linalg.solve(J @ J.T + DLS_DAMPING * np.eye(6), e)
             largest = np.abs(dq).max()
             q = q + (dq if largest <= 1.0 else dq / largest)
-        return Outcome(q, converged, time.process_time() - t0)
+            updates += 1
+        return pm.IkResult(q, updates, converged)
 
     return solve
 
@@ -242,21 +227,23 @@ def run_robot(robot: robots.RobotModel, targets: Targets, solvers: dict[str, Cal
     for kind in ("reachable", "singular", "unreachable"):
         for T in getattr(targets, kind):
             for name, solve in solvers.items():
+                t0 = time.process_time()
                 try:
                     out = solve(T)
+                    seconds = time.process_time() - t0
                 except Exception:  # a peer that raises (pink's NoSolutionFound) failed this target; ours must not
                     if name.startswith("fi-demo"):
                         raise
-                    out = Outcome(np.array(robot.q_default), False, math.nan)
+                    out, seconds = pm.IkResult(np.array(robot.q_default), 0, False), math.nan
                 T_q = robot.fk(out.q)
                 reached = pm.pose_error(T, T_q[:3, 3], T_q[:3, :3]) <= TOL
                 tally = tallies[name]
                 tally.reached[kind].append(reached)
-                tally.claimed[kind].append(out.claimed)
-                if kind == "reachable" and out.seconds == out.seconds:  # NaN: it raised
-                    tally.seconds.append(out.seconds)
+                tally.claimed[kind].append(out.converged)
+                if kind == "reachable" and seconds == seconds:  # NaN: it raised
+                    tally.seconds.append(seconds)
                 if kind == "unreachable":
-                    tally.reasons.append(out.reason)
+                    tally.reasons.append(out.note)
                 if reached:
                     tally.displacement = max(tally.displacement, float(np.abs(out.q - robot.q_default).max()))
     return tallies

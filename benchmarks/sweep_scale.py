@@ -1,4 +1,4 @@
-"""How the gain map scales on Dask (issue 21): a 48 x 48 grid in this process and on 1 and 2 local workers,
+"""How the gain map scales on Dask: a 48 x 48 grid in this process and on 1 and 2 local workers,
 for a few tile sizes; per-cell cost, the speed-up, and each tile's overhead on the cluster.
 
 Every configuration runs the same study (UR5, pose task, the "line through singularity", ``--duration``

@@ -1,4 +1,4 @@
-"""Regenerate ``docs/figures/app_ellipsoids.png`` and ``docs/figures/app_atlas.png`` (issue 24).
+"""Regenerate ``docs/figures/app_ellipsoids.png`` and ``docs/figures/app_atlas.png``.
 
     python3 docs/make_teach2_screenshots.py [--out-dir docs/figures]
 
@@ -26,7 +26,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from docs.make_teach_screenshots import save_small, wait  # noqa: E402  (the same helpers as issue 10's)
+from docs.make_teach_screenshots import save_small, wait  # noqa: E402  (the first screenshots' helpers)
 from tests.browser_flags import CHROMIUM, CHROMIUM_ARGS  # noqa: E402  (one list for every script)
 
 TIMEOUT = 180_000

@@ -1,4 +1,4 @@
-"""The singularity atlas (issue 24, part 2) outside the browser: ``fi-demo atlas`` and its PNG, CSV and JSON.
+"""The singularity atlas outside the browser: ``fi-demo atlas`` and its PNG, CSV and JSON.
 
 The math is :mod:`fi_core.singularity_atlas`; this package only reads a robot, draws and writes.
 """

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 import fi_core as fc
+from app.staged_files import staged_files
 from fi_core.singularity_atlas import MAX_CELLS, Atlas, compute_atlas, joint_range
 
 DEFAULT_ROBOT = "ur5"
@@ -45,7 +46,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="fi-demo atlas", description="Map σ_min and w over two joints (issue 24).")
+    parser = _Parser(prog="fi-demo atlas", description="Map σ_min and w over two joints.")
     parser.add_argument("--robot", default=DEFAULT_ROBOT, help=f"bundled robot (default {DEFAULT_ROBOT})")
     parser.add_argument("--joints", default=DEFAULT_JOINTS, help="two joints, counted from 1, e.g. 2,3 (default)")
     parser.add_argument("--grid", default=DEFAULT_GRID, help=f"NXxNY cells, each 2..{MAX_CELLS} (default 128x128)")
@@ -157,9 +158,8 @@ def write_outputs(atlas: Atlas, model, out: Path, elapsed: float) -> None:
     from app.atlas import figure  # matplotlib only when drawing
 
     out.mkdir(parents=True, exist_ok=True)
-    staged = {name: out / f".{name}.partial" for name in FILES}
     jx, jy = atlas.joints
-    try:
+    with staged_files(out, FILES) as staged:
         with staged["atlas.csv"].open("w", newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow([f"{model.joint_names[jx]}_rad", f"{model.joint_names[jy]}_rad", "sigma_min", "w"])
@@ -169,8 +169,3 @@ def write_outputs(atlas: Atlas, model, out: Path, elapsed: float) -> None:
         figure.plot_atlas(atlas, model.name, tuple(model.joint_names), staged["atlas.png"])
         text = json.dumps(summary(atlas, model, elapsed), indent=2, ensure_ascii=False, allow_nan=False)
         staged["atlas.json"].write_text(text + "\n", encoding="utf-8")
-        for name, path in staged.items():
-            path.replace(out / name)
-    finally:
-        for path in staged.values():
-            path.unlink(missing_ok=True)

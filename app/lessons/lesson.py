@@ -72,7 +72,7 @@ class Scene:
     filter_view: bool = False
     """Open the filter view."""
     ellipsoids: bool = False
-    """Draw the per-method ellipsoids (issue 24)."""
+    """Draw the per-method ellipsoids."""
     plots: tuple[str, ...] = ()
     """Plots to show (``PLOTS``); empty: all that apply."""
     gains: Mapping[str, float] = field(default_factory=dict)

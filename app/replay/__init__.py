@@ -1,1 +1,1 @@
-"""``fi-demo replay FILE``: play a recorded demonstration back, offline (issue 24, part 3)."""
+"""``fi-demo replay FILE``: play a recorded demonstration back, offline."""

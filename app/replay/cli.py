@@ -7,18 +7,17 @@ Ctrl-C stops the server.
 
 from __future__ import annotations
 
-import signal
 import sys
-import threading
 from pathlib import Path
 
 from app import cli_args
 from app.session.recording_file import RecordingFileError, read_recording
+from app.stop_signals import StopSignals
 
 
 def build_parser() -> cli_args.OneLineArgumentParser:
     parser = cli_args.OneLineArgumentParser(
-        prog="fi-demo replay", description="Play a recorded demonstration back in the browser, offline (issue 24)."
+        prog="fi-demo replay", description="Play a recorded demonstration back in the browser, offline."
     )
     parser.add_argument("file", help="a recording saved from the demo's Record folder (.fidemo.zip)")
     parser.add_argument("--host", type=cli_args.host, default="127.0.0.1", help="address to listen on (127.0.0.1)")
@@ -63,22 +62,15 @@ def main(argv: list[str] | None = None) -> int:
         reason = exc.strerror or exc
         print(f"fi-demo replay: error: cannot listen on {args.host}:{args.port}: {reason}", file=sys.stderr)
         return cli_args.EXIT_USAGE
-    stop = threading.Event()
-    main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, lambda *_: stop.set()) if main_thread else None
-    player.start()
-    meta = recording.meta
-    seconds = float(meta.get("duration_s", 0.0))
-    print(f"fi-demo replay: {meta['robot']}, {seconds:.1f} s; open {player.url(args.host)}", flush=True)
-    print("fi-demo replay: press Ctrl-C to stop", flush=True)
-    try:
-        while not stop.wait(0.5):
-            pass
-    except KeyboardInterrupt:
-        pass
-    finally:
-        player.stop()
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+    with StopSignals() as signals:
+        player.start()
+        meta = recording.meta
+        seconds = float(meta.get("duration_s", 0.0))
+        print(f"fi-demo replay: {meta['robot']}, {seconds:.1f} s; open {player.url(args.host)}", flush=True)
+        print("fi-demo replay: press Ctrl-C to stop", flush=True)
+        try:
+            signals.wait()
+        finally:
+            signals.shut_down(player.stop)
     print("fi-demo replay: stopped", flush=True)
     return 0

@@ -38,6 +38,7 @@ Teaching and tuning:
 * :mod:`~app.session.lesson_player`: which lesson step is shown, and setting its scene up by commands.
 * :mod:`~app.session.ellipsoid_watch`: the per-method ellipsoids of every displayed arm, at most 10 times a
   second;
+* :mod:`~app.session.watch_gate`: what those two share: on or off, computed once a period at most, for a new step;
 * :mod:`~app.session.atlas_watch`: the singularity atlas over two joints of the main arm, and moving there;
 * :mod:`~app.session.recording_file` and :mod:`~app.session.scenario_file`: a recorded demonstration (a zip)
   and a setup (JSON), written and read back with one clear error per bad file.

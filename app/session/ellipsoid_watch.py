@@ -26,6 +26,7 @@ import numpy as np
 import fi_core as fc
 from app.session.arms import method_label
 from app.session.filter_watch import step_in_si
+from app.session.watch_gate import Watch
 from fi_core.achieved_map import method_inverse
 from fi_core.ellipsoid import KINDS, compute_conditioning, compute_ellipsoid
 from fi_core.validation import check_choice
@@ -152,23 +153,16 @@ def _finite(e: ArmEllipsoid) -> bool:
     return all(np.all(np.isfinite(a)) for a in arrays) and all(math.isfinite(x) for x in scalars)
 
 
-class EllipsoidWatch:
-    """Whether the per-method ellipsoids are on, which kind and part, and the latest :class:`EllipsoidFrame`.
+class EllipsoidWatch(Watch):
+    """Whether the per-method ellipsoids are on, which kind and part, and the latest :class:`EllipsoidFrame`
+    (``frame``); computed every ``period`` s of the runner's clock at most."""
 
-    Args:
-        period: Seconds of the runner's clock between two computations.
-    """
+    frame: EllipsoidFrame | None
 
     def __init__(self, period: float = PERIOD) -> None:
-        self.period = float(period)
-        self.open = False
+        super().__init__(period)
         self.kind = "velocity"
         self.part = "linear"
-        self.frame: EllipsoidFrame | None = None
-        self.computed = 0
-        """Computations run so far (none while off)."""
-        self._last = -math.inf
-        self._snapshot: object | None = None
 
     @property
     def view(self) -> tuple[bool, str, str]:
@@ -187,12 +181,9 @@ class EllipsoidWatch:
             check_choice("ellipsoid kind", kind, KINDS)
         if part is not None:
             check_choice("ellipsoid part", part, PARTS)
-        self.open = self.open if open_ is None else bool(open_)
         self.kind = kind or self.kind
         self.part = part or self.part
-        self._last, self._snapshot = -math.inf, None
-        if not self.open:
-            self.frame = None
+        self.set_open(self.open if open_ is None else open_)  # and computes anew with the new kind or part
 
     def update(self, session, now: float) -> None:
         """Compute every displayed arm's ellipsoids if on, a period has passed and there is a new step.
@@ -203,9 +194,9 @@ class EllipsoidWatch:
         """
         snapshots = getattr(session, "last_snapshots", {})
         main = snapshots.get("main")
-        if not self.open or main is None or main is self._snapshot or now - self._last < self.period:
+        if not self.open or not self.gate.due(main, now):
             return
-        self._snapshot, self._last = main, now
+        self.gate.passed(main, now)
         params = session.arms.main.params
         part = self.part
         note = None

@@ -19,6 +19,7 @@ import numpy as np
 
 import fi_core as fc
 from app.session.units import Units, length_rows
+from app.session.watch_gate import Watch
 from fi_core.filter_analysis import FilterAnalysis, analyze_snapshot, describe_direction
 
 PERIOD = 0.1
@@ -140,29 +141,14 @@ def _baseline_text(analysis: FilterAnalysis) -> str:
     )
 
 
-class FilterWatch:
-    """Whether the filter view is open, and its latest :class:`FilterFrame` (None while closed).
+class FilterWatch(Watch):
+    """Whether the filter view is open, and its latest :class:`FilterFrame` (``frame``, None while closed);
+    analysed every ``period`` s of the runner's clock at most."""
 
-    Args:
-        period: Seconds of the runner's clock between two analyses.
-    """
+    frame: FilterFrame | None
 
     def __init__(self, period: float = PERIOD) -> None:
-        self.period = float(period)
-        self.open = False
-        self.frame: FilterFrame | None = None
-        self.computed = 0
-        """Analyses run so far (a closed view runs none)."""
-        self._last = -math.inf
-        self._snapshot: object | None = None
-
-    def set_open(self, open_: bool) -> None:
-        """Open (computes at the next update) or close (forgets the frame, computes nothing)."""
-        self.open = bool(open_)
-        self._last = -math.inf
-        self._snapshot = None
-        if not self.open:
-            self.frame = None
+        super().__init__(period)
 
     def update(self, session, now: float) -> None:
         """Analyse the main arm's latest step if the view is open, a period has passed and there is a new step.
@@ -172,7 +158,7 @@ class FilterWatch:
             now: The runner's clock, s.
         """
         snapshot = getattr(session, "last_main_snapshot", None)
-        if not self.open or snapshot is None or snapshot is self._snapshot or now - self._last < self.period:
+        if not self.open or not self.gate.due(snapshot, now):
             return
         main = session.arms.main
         units = session.units
@@ -181,9 +167,9 @@ class FilterWatch:
         except fc.FiError as exc:  # e.g. every joint locked: nothing to analyse; say so, keep running
             self.frame = None
             session.notice = f"filter view: {exc}"
-            self._snapshot, self._last = snapshot, now
+            self.gate.passed(snapshot, now)
             return
         start = units.to_si(np.asarray(snapshot.position, dtype=float))
         self.frame = to_frame(analysis, snapshot.t, main.params.method, start, session.geometry.reach * units.s)
-        self._snapshot, self._last = snapshot, now
+        self.gate.passed(snapshot, now)
         self.computed += 1

@@ -27,9 +27,9 @@ class Teaching:
         """Names of ``app.lessons.lesson.PLOTS`` the plots panel shows; empty: all."""
         self.lessons = LessonCursor()
         self.ellipsoids = EllipsoidWatch()
-        """The per-method ellipsoids (issue 24)."""
+        """The per-method ellipsoids."""
         self.atlas = AtlasWatch()
-        """The singularity atlas (issue 24)."""
+        """The singularity atlas."""
 
     def update(self, session, now: float) -> None:
         """After a batch of steps: the filter view's analysis and the sweep's progress, each at most 10 Hz."""

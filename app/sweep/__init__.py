@@ -1,4 +1,4 @@
-"""Gain map (issue 10 part 2, issue 21): sweep scenarios over a grid of gains, headless, here or on Dask.
+"""Gain map: sweep scenarios over a grid of gains, headless, here or on Dask.
 
 Viser-free: :mod:`app.sweep.scenario` (what is swept), :mod:`app.sweep.grid` (the gain axes),
 :mod:`app.sweep.tiles` (the grid cut into tiles, each one batched run), :mod:`app.sweep.engine` (a study's

@@ -53,7 +53,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="fi-demo sweep", description="Sweep scenarios over a grid of gains (issues 10, 21).")
+    parser = _Parser(prog="fi-demo sweep", description="Sweep scenarios over a grid of gains.")
     parser.add_argument(
         "--robot", action="append", default=None, help="bundled robot, repeatable (default ur5; a paper case its own)"
     )

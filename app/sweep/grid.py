@@ -56,7 +56,7 @@ GAINS: dict[str, GainSpec] = {
     "dls_delta": GainSpec("dls_delta", "DLS δ", 0.0, 1e12, "dls"),
     "dls_w0": GainSpec("dls_w0", "DLS w0", 0.0, 1e12, "dls"),
 }
-"""Every gain a sweep can vary (issue 10): Γ, Λ_p, Λ_o, α_f, DLS δ and w0."""
+"""Every gain a sweep can vary: Γ, Λ_p, Λ_o, α_f, DLS δ and w0."""
 
 
 def _superscript(k: int) -> str:
@@ -315,7 +315,7 @@ def make_grid(
     shape: tuple[int, int] = DEFAULT_SHAPE,
     span: float = DEFAULT_SPAN,
 ) -> Grid:
-    """The default grid of issue 10: two gains, ``shape = (nx, ny)`` log-spaced values each, around ``params``.
+    """The default grid: two gains, ``shape = (nx, ny)`` log-spaced values each, around ``params``.
 
     Raises:
         fi_core.InvalidParameterError: an unknown or unused gain, the same gain twice, a bad shape or span.

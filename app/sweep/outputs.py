@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from app.staged_files import staged_files
 from app.sweep.engine import SweepResult
 from app.sweep.metrics import DESCRIPTIONS
 
@@ -133,17 +134,11 @@ def write_outputs(results: list[SweepResult], out: Path, args: dict) -> None:
     from app.sweep import figures  # matplotlib only when drawing
 
     out.mkdir(parents=True, exist_ok=True)
-    staged = {name: out / f".{name}.partial" for name in OUTPUTS}
-    try:
+    with staged_files(out, OUTPUTS) as staged:
         write_csv(results, staged["sweep.csv"])
         figures.plot_study(results, staged["sweep.png"])
         text = json.dumps(summary(results, args), indent=2, ensure_ascii=False, allow_nan=False, default=_json_default)
         staged["summary.json"].write_text(text + "\n", encoding="utf-8")
-        for name, path in staged.items():
-            path.replace(out / name)
-    finally:
-        for path in staged.values():
-            path.unlink(missing_ok=True)
 
 
 def _json_default(value):

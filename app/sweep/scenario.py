@@ -19,7 +19,7 @@ from app.defaults import DEFAULT_SPEED_LIMIT
 from fi_core.validation import check_array, check_choice, check_scalar
 
 MAX_DURATION = 20.0
-"""Longest sweep, s (issue 10: one period of the trajectory, at most 20 s)."""
+"""Longest sweep, s (one period of the trajectory, at most 20 s)."""
 STATIC_DURATION = 5.0
 """Duration of a sweep towards a static target, s."""
 MAX_DT = 0.1

@@ -84,12 +84,12 @@ def readout(f: EllipsoidFrame, reach: float, w_unit: str) -> str:
 
 
 class EllipsoidPanel:
-    """The Ellipsoids folder.
+    """The Ellipsoids folder: on/off, velocity or force, linear or angular rows, and the per-arm table.
 
     Args:
         gui: ``server.gui``.
         bindings: The panel's bindings.
-        frame: The first frame.
+        frame: The first frame (its ``ellipsoid_view`` sets the widgets' initial values).
     """
 
     def __init__(self, gui: viser.GuiApi, bindings: Bindings, frame: Frame) -> None:

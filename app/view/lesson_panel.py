@@ -26,12 +26,12 @@ def step_text(frame: Frame) -> str:
 
 
 class LessonPanel:
-    """The Lessons folder.
+    """The Lessons folder: the lesson menu, the step's text, and Set up / Back / Next.
 
     Args:
         gui: ``server.gui``.
         bindings: The panel's bindings.
-        frame: The first frame.
+        frame: The first frame (its ``lesson`` is the step shown first).
     """
 
     def __init__(self, gui: viser.GuiApi, bindings: Bindings, frame: Frame) -> None:

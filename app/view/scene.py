@@ -106,7 +106,7 @@ class Scene:
         self.filter_arrow = FilterArrow(self.server, 0.12 * reach)
         self._nodes = [grid, self.ee_frame, self.target, self.obstacle, self.control_points, self.ellipsoid]
         self._nodes.append(self.filter_arrow)
-        self.method_ellipsoids = MethodEllipsoids(self.server, reach, COLORS)  # issue 24
+        self.method_ellipsoids = MethodEllipsoids(self.server, reach, COLORS)
         self._nodes.append(self.method_ellipsoids)
         self._nodes += list(self.trails.values())
         self._robot = robot

@@ -50,9 +50,9 @@ class TeachPanels:
         """The Lessons and Gain map folders, where the controls are being built."""
         self.lessons = LessonPanel(self._gui, self._bindings, frame)
         self.sweep = SweepPanel(self._gui, self._bindings, frame)
-        self.ellipsoids = EllipsoidPanel(self._gui, self._bindings, frame)  # issue 24
-        self.atlas = AtlasPanel(self._server, self._bindings, frame, COLORS)  # issue 24
-        self.record = RecordPanel(self._server, self._bindings.submit, lambda: self._frame, COLORS)  # issue 24
+        self.ellipsoids = EllipsoidPanel(self._gui, self._bindings, frame)
+        self.atlas = AtlasPanel(self._server, self._bindings, frame, COLORS)
+        self.record = RecordPanel(self._server, self._bindings.submit, lambda: self._frame, COLORS)
 
     def rate_limit(self, guard: Any) -> None:
         """Per browser, the controls that start heavy work: an atlas (it holds the simulation thread ~0.1 s per

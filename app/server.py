@@ -43,7 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
             "Interactive Filtered Inverse (FI) kinematics in the browser: drag a target through singularities "
             "and tune the gains live. Other commands: 'fi-demo robots' lists the bundled robots, "
             "'fi-demo reproduce CASE' regenerates the paper's figures, 'fi-demo sweep' maps a scenario's "
-            "tracking over a grid of two gains (see 'fi-demo sweep --help')."
+            "tracking over a grid of two gains, 'fi-demo atlas' maps the singularities over two joints, "
+            "'fi-demo replay FILE' plays a recording back (each has --help)."
         ),
         epilog=(
             "By default the demo is only reachable from this machine (127.0.0.1). To share it on your network "

@@ -13,8 +13,9 @@ run). Tables:
    process sends 1 MB messages as fast as the server takes them from a websocket that never sends a camera
    message.
 
-Issue 18 (items 4 and 5) gives the figures before the change: 0.7-2 s per 1 MB list; 4,000 such handshakes
-took the RSS from 214 to 273 MB, each with a traceback; the flood took the RTF from 0.61 to 0.095.
+Before the guard checked size and registration first (measured on the same machine): 0.7-2 s per 1 MB list;
+4,000 such handshakes took the RSS from 214 to 273 MB, each with a traceback; the flood took the RTF from 0.61
+to 0.095.
 """
 
 from __future__ import annotations
@@ -157,9 +158,12 @@ def client(port: int, seconds: float, flood: bool) -> None:
                     pass
 
 
-def wait(condition: Any, what: str, timeout: float = 180.0) -> None:
+def wait(condition: Any, what: str, child: Any, timeout: float = 180.0) -> None:
+    """Poll ``condition``; a ``child`` process that died (or a timeout) ends the benchmark with one line."""
     end = time.monotonic() + timeout
     while not condition():
+        if not child.is_alive():
+            raise SystemExit(f"guard_cost: error: its client process died (exit {child.exitcode}) before {what}")
         if time.monotonic() > end:
             raise SystemExit(f"guard_cost: error: {what} not within {timeout:.0f} s")
         time.sleep(0.1)
@@ -208,11 +212,11 @@ def main(argv: list[str] | None = None) -> int:
         ctx = multiprocessing.get_context("spawn")
         viewer = ctx.Process(target=client, args=(server.get_port(), 2 * seconds + 400.0, False), daemon=True)
         viewer.start()  # the runner steps while someone watches
-        wait(lambda: guard.client_count >= 1 and demo.runner.frame.rtf > 0, "the viewer served")
+        wait(lambda: guard.client_count >= 1 and demo.runner.frame.rtf > 0, "the viewer was served", viewer)
         quiet = rtf_samples(demo, seconds)
         flooder = ctx.Process(target=client, args=(server.get_port(), seconds + 120.0, True), daemon=True)
         flooder.start()
-        wait(lambda: guard.dropped.get("unregistered", 0) > 0, "the flood started")
+        wait(lambda: guard.dropped.get("unregistered", 0) > 0, "the flood started", flooder)
         loud = rtf_samples(demo, seconds)
         flooder.kill()
         viewer.kill()

@@ -34,7 +34,11 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # a
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402  (after the BLAS settings)
-import psutil  # noqa: E402
+
+try:
+    import psutil
+except ImportError:  # one line, not a traceback: it is a test-extra dependency
+    raise SystemExit('sweep_scale: error: needs psutil (pip install psutil, or pip install -e ".[test]")') from None
 
 from app.sweep import grid, scenario  # noqa: E402
 from app.sweep.cluster import ClusterSpec, open_executor  # noqa: E402

@@ -47,7 +47,7 @@ def test_every_script_is_listed():
     assert scripts == set(TABLE) | set(OWN_SMOKE_TEST)
     for script, test in OWN_SMOKE_TEST.items():
         text = (ROOT / test).read_text()
-        assert f"benchmarks/{script}.py" in text or f"from benchmarks import {script}" in text, (script, test)
+        assert f"benchmarks/{script}.py" in text, (script, test)  # its test runs the script as a user does
 
 
 @pytest.mark.parametrize(

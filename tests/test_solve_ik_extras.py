@@ -78,7 +78,7 @@ def test_ik_velocity_rejects_bad_inputs(ur5):
     helper = fc.IKVelocity(ur5.chain)
     with pytest.raises(fc.InvalidParameterError, match="dt"):
         helper.compute(ur5.q_default, np.eye(4), 0.0)
-    with pytest.raises(fc.ShapeError, match="q"):
+    with pytest.raises(fc.ShapeError, match=r"shape of q: got \(2, 6\), expected \(6,\)"):
         helper.compute(np.zeros((2, 6)), np.eye(4), 1e-3)
     with pytest.raises(fc.InvalidParameterError, match=r"target.*rigid"):
         helper.compute(ur5.q_default, 3.0 * np.eye(4), 1e-3)
@@ -96,21 +96,6 @@ def test_ik_velocity_reset_starts_from_zero(ur5):
 
 
 # ---------------------------------------------------------------------- benchmarks/ik.py
-def test_benchmark_quick_runs_fi_demos_rows_without_peers():
-    from benchmarks import ik
-
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        assert ik.main(["--counts", "4", "2", "2", "--no-peers"]) == 0
-    text = out.getvalue()
-    for name in ik.ROBOTS:
-        assert f"{name}: RTB ik_LM not run: skipped (--no-peers)" in text
-    assert text.count("| fi-demo fi ") == 3 and "| RTB ik_LM" not in text
-    assert "Batched: every reachable target in one solve_ik call" in text
-    assert "RTB not run: the goals relative to it are not measured" in text
-    assert "false successes" in text
-
-
 def test_benchmark_targets_are_what_they_claim(ur5):
     from benchmarks import ik
     from fi_core.ik_problem import reach_bound

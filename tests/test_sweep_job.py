@@ -87,5 +87,5 @@ def test_result_times_out_while_running_and_fork_is_refused(small):
         with pytest.raises(job.SweepJobError, match="still running"):
             sweep.result(timeout=0.05)
     finally:
-        sweep.close()
-    assert sweep.state in ("cancelled", "failed") and not sweep.worker_alive
+        sweep.close(timeout=120.0)  # time for a loaded machine's worker to start, see the cancel and say so
+    assert sweep.state == "cancelled" and not sweep.worker_alive

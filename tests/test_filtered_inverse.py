@@ -41,7 +41,10 @@ def exact_reference(theta0, K, gamma, t, law):
 @pytest.mark.parametrize("integrator", ["exact", "euler"])
 def test_converges_to_pseudo_inverse_at_predicted_rate(shape, law, integrator):
     rng = np.random.default_rng(1)
-    K = rng.standard_normal(shape)
+    # Random singular vectors, singular values 0.5 .. 2: Euler's step count grows with the stiffness
+    # (sigma_max / sigma_min)^2, and a random square K can have 1e4 (minutes of sub-steps for the same check).
+    U, _, Vt = np.linalg.svd(rng.standard_normal(shape), full_matrices=False)
+    K = U @ np.diag(np.linspace(2.0, 0.5, min(shape))) @ Vt
     gamma = 2.0
     sigma_min = np.linalg.svd(K, compute_uv=False)[-1]
     # From Theta(0) = 0 only the diagonal SVD modes are excited; the slowest decays at

@@ -8,7 +8,7 @@ server RSS and threads before/after, download per client, real-time factor (the 
 per client, what the guard refused, how many broadcast frames were encoded once and sent to several clients.
 
     python benchmarks/load.py            # 30 s hold, 3 min churn, steps to 150 clients
-    python benchmarks/load.py --quick    # ~1 min
+    python benchmarks/load.py --quick    # ~30 s, a smoke run
     python benchmarks/load.py --no-guard # viser without app.guard (the "before" figures)
 
 Linux only (/proc). Bounded: every phase has a fixed duration and at most ``--max-clients`` clients. A client
@@ -309,13 +309,13 @@ def run(args: argparse.Namespace) -> None:
 def main() -> None:
     bench_support.require("tests.ws_client")  # the raw client and what it needs (websockets, msgspec, zstandard)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="short phases (about a minute in all)")
+    parser.add_argument("--quick", action="store_true", help="short phases and one step (a smoke run, about 30 s)")
     parser.add_argument("--no-guard", action="store_true", help="measure viser without app.guard")
     parser.add_argument("--max-clients", type=int, default=150, help="the step-up stops here (default 150)")
     args = parser.parse_args()
     args.burst = 50
-    args.hold, args.churn, args.stall = (5.0, 15.0, 10.0) if args.quick else (30.0, 180.0, 30.0)
-    args.steps = (50, 100) if args.quick else (50, 75, 100, 125, 150)
+    args.hold, args.churn, args.stall = (3.0, 6.0, 4.0) if args.quick else (30.0, 180.0, 30.0)
+    args.steps = (50,) if args.quick else (50, 75, 100, 125, 150)
     run(args)
 
 

@@ -28,6 +28,14 @@ def runner(ur5):
     r.stop()
 
 
+def pytest_collection_modifyitems(config, items):
+    # pytest-xdist's --dist loadgroup (pyproject's addopts): the Chromium tests run one after another on one
+    # worker while the other tests share the rest; two software-rendered browsers at once starve each other.
+    for item in items:
+        if item.get_closest_marker("browser"):
+            item.add_marker(pytest.mark.xdist_group("browser"))
+
+
 __all__ = ["wait_for"]  # re-exported: the tests import it from here
 
 

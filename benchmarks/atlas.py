@@ -23,7 +23,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 GOAL_S = 2.0
-"""The issue's goal for 128 x 128 cells of the UR5."""
+"""The goal for 128 x 128 cells of the UR5, s (docs/app.md: a person should not wait for a map)."""
 
 
 def measure(robot: str, shape: tuple[int, int], repeats: int) -> dict:

@@ -308,7 +308,7 @@ def batch_row(robot: robots.RobotModel, targets: np.ndarray, single_seconds: lis
 
 
 def goal_lines(results: dict[str, dict[str, Tally]], batch_ratios: dict[str, float]) -> list[str]:
-    """The issue's goals, each met or not, from this run's numbers."""
+    """The goals set for solve_ik (docs/ik.md), each met or not, from this run's numbers."""
     lines = []
     for name, tallies in results.items():
         fi = tallies["fi-demo fi"]

@@ -1,4 +1,4 @@
-"""What each method lets through (issue 24, part 1): the achieved maps A = K M and the ellipsoids, against
+"""What each method lets through: the achieved maps A = K M and the ellipsoids, against
 closed forms (the FI's map is the identity once Θ has converged; at a rank-1 K, pinv's and the FI's maps
 differ exactly as the filter analysis predicts)."""
 

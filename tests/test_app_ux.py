@@ -1,4 +1,4 @@
-"""Issue 12 (items 1-8): every control does what a newcomer expects, headless.
+"""Every control does what a newcomer expects, headless.
 
 Each test drives the real panel on a headless viser server (``handle.value = x`` runs the same callbacks a
 browser triggers) or the runner synchronously, and checks the state change. The browser test

@@ -1,4 +1,4 @@
-"""``fi-demo atlas`` (issue 24, part 2): the files it writes, the zero set it reports, and one line + exit 2
+"""``fi-demo atlas``: the files it writes, the zero set it reports, and one line + exit 2
 for every bad argument (through the real command line)."""
 
 from __future__ import annotations

@@ -127,7 +127,7 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             (tmp_path / "demo.png").write_bytes(with_robot)
             (OUTPUT / "browser_demo.png").write_bytes(with_robot)
 
-            # Item 1: Γ's box shows and takes the value itself; the slider beside it is logarithmic.
+            # Γ's box shows and takes the value itself; the slider beside it is logarithmic.
             assert demo.runner.frame.params.gamma == pytest.approx(1e4)
             box = labelled_input(page, "Γ =")
             assert box.input_value() == "1e4"
@@ -150,7 +150,7 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             (tmp_path / "after_gamma.png").write_bytes(after)
             (OUTPUT / "browser_after_gamma.png").write_bytes(after)
 
-            # Item 2: pinv as the main method: the FI and DLS ghosts are drawn, never a second pinv.
+            # pinv as the main method: the FI and DLS ghosts are drawn, never a second pinv.
             labelled_input(page, "Method").click()
             page.get_by_role("option", name="pinv", exact=True).click()
             assert wait_until(lambda: demo.runner.frame.params.method == "pinv", 60)
@@ -160,7 +160,7 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             assert page.get_by_text("pinv ghost").count() == 0
             assert demo.scene.robots["fi"].root.visible and not demo.scene.robots["pinv"].root.visible
 
-            # Item 6: the status line stays in view at 1280 x 720 with the controls scrolled to the bottom.
+            # the status line stays in view at 1280 x 720 with the controls scrolled to the bottom.
             page.get_by_text("Export", exact=True).first.click()  # open the folder
             download_button = page.get_by_role("button", name="Download CSV")
             download_button.scroll_into_view_if_needed()
@@ -169,7 +169,7 @@ def test_page_shows_the_robot_and_the_gamma_slider_drives_the_simulation(running
             where = status.bounding_box()
             assert where is not None and 0 <= where["y"] and where["y"] + where["height"] <= 720, where
 
-            # Item 5: one click downloads a plain CSV (one header row, time from 0).
+            # one click downloads a plain CSV (one header row, time from 0).
             with page.expect_download(timeout=ACTION_TIMEOUT_MS) as download:
                 download_button.click()
             text = Path(download.value.path()).read_text()

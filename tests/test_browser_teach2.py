@@ -1,4 +1,4 @@
-"""Teaching part 2 in a real browser (issue 24): Debian's headless Chromium, driven by Playwright.
+"""Teaching part 2 in a real browser: Debian's headless Chromium, driven by Playwright.
 
 The per-method ellipsoids are toggled from their checkbox with the UR5 stretched out of reach (its elbow
 singularity): the readout reaches the page (pinv's sphere against the FI's flat ellipsoid) and the 3D view

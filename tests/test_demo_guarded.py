@@ -72,7 +72,7 @@ def test_a_flood_of_robot_switches_from_one_client_is_rate_limited(demo):
 
 
 def test_a_flood_of_atlas_computations_is_rate_limited(demo):
-    """Issue 24: each atlas holds the simulation thread; 20 clicks from one raw websocket compute 2 or 3."""
+    """Each atlas holds the simulation thread; 20 clicks from one raw websocket compute 2 or 3."""
     server, demo = demo
     client = _client(server).handshake()
     atlas = demo.gui.teach.atlas

@@ -199,7 +199,7 @@ def test_a_batched_update_with_one_non_finite_element_raises_and_keeps_theta(bad
     np.testing.assert_array_equal(fi.theta, theta0)
 
 
-# -- very stiff steps on singular and near-singular K (issue 18, item 11) -------------------------------------
+# -- very stiff steps on singular and near-singular K -------------------------------------
 
 
 def _factored(shape, sigma, seed):

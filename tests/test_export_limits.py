@@ -1,4 +1,4 @@
-"""Exports are limited over all clients, not only per client (issue 18, item 7; the per-address rate limit is
+"""Exports are limited over all clients, not only per client (the per-address rate limit is
 in tests/test_guard.py)."""
 
 from __future__ import annotations

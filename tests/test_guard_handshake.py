@@ -1,7 +1,7 @@
 """The guard's handshake decisions, from outside the process where it matters: raw TCP sockets, the real CLI.
 
 A refused handshake is an HTTP error: no websocket opens, so nothing a client sends with it (or right after
-it) is ever read. Issue 18, items 1, 4 and 6.
+it) is ever read.
 """
 
 from __future__ import annotations

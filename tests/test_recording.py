@@ -1,4 +1,4 @@
-"""Record, replay and scenario files (issue 24, part 3): a scenario saved from one session sets the same scene
+"""Record, replay and scenario files: a scenario saved from one session sets the same scene
 up on another; a recording made in the demo is a zip that ``fi-demo replay`` serves offline; every bad file
 gets one clear line (the real CLI: exit 2; the running demo: a notice, and it goes on)."""
 

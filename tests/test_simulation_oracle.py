@@ -241,7 +241,7 @@ def test_u_command_covers_the_active_joints_only():
 
 
 def test_dls_with_the_obstacle_row_is_undamped_at_a_regular_configuration():
-    # Issue 8, defect 5: K_+ of a pose task with the obstacle on a 6-DoF arm is 7 x 6, so sqrt(det(K_+ K_+^T))
+    # K_+ of a pose task with the obstacle on a 6-DoF arm is 7 x 6, so sqrt(det(K_+ K_+^T))
     # is always 0; the damping schedule must read w of the task rows K.
     chain = arm()
     params = fc.SimulationParams(method="dls", task="pose", obstacle=OBSTACLE, dls_w0=1e-3, dls_delta=0.03)

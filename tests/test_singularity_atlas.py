@@ -1,4 +1,4 @@
-"""The singularity atlas (issue 24, part 2): its zero set against the analytic singular configurations of
+"""The singularity atlas: its zero set against the analytic singular configurations of
 the planar 3R and the UR5, to the grid's resolution, and its validation."""
 
 from __future__ import annotations

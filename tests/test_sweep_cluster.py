@@ -1,4 +1,4 @@
-"""The gain map on a real Dask cluster (issue 21): one ``LocalCluster(processes=True, n_workers=2)`` for the
+"""The gain map on a real Dask cluster: one ``LocalCluster(processes=True, n_workers=2)`` for the
 module. The CSV equals the in-process run's, file for file; a tile that raises is retried once, then
 reported with its cells marked; cancel stops the cluster's work; resume runs only the missing tiles. Every
 wait polls with a deadline."""

@@ -1,4 +1,4 @@
-"""``fi-demo sweep`` with a cluster, through the real command line in a subprocess (issue 21): bad ``--axis``,
+"""``fi-demo sweep`` with a cluster, through the real command line in a subprocess: bad ``--axis``,
 ``--scheduler`` and ``--workers`` values get one line and exit 2; without Dask, one line saying how to
 install it; Ctrl-C on a ``--workers 2`` run exits 130 and leaves no worker process behind."""
 

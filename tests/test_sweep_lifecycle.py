@@ -1,4 +1,4 @@
-"""The browser's gain-map worker, from outside (issue 18 items 8-9, issue 21): it dies within seconds of a
+"""The browser's gain-map worker, from outside: it dies within seconds of a
 ``kill -9`` of the real ``fi-demo`` server (with and without a Dask cluster), a sweep is cancelled when every
 browser has left, and cell counts a browser sends as 2.5 or 1.0000001 are refused, not truncated."""
 

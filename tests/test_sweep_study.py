@@ -1,4 +1,4 @@
-"""N-dimensional grids and tiles (issue 21): every cell of a 3-axis grid equals a single-robot run, the tile
+"""N-dimensional grids and tiles: every cell of a 3-axis grid equals a single-robot run, the tile
 plan covers every cell once with one value of each non-per-element gain per tile, and ``--axis`` parsing."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The singularity atlas in the demo (issue 24, part 2): computed on request for the main arm, shown in the
+"""The singularity atlas in the demo: computed on request for the main arm, shown in the
 panel and on a board in the 3D view with the arms' paths; a click on a cell moves every arm there."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Per-method ellipsoids in the demo (issue 24, part 1): computed per arm at <= 10 Hz while on, in SI, drawn in
+"""Per-method ellipsoids in the demo: computed per arm at <= 10 Hz while on, in SI, drawn in
 each arm's colour beside the kinematic one; the lesson's claim (out of reach, pinv stays a sphere at a joint
 gain ~840 rad/s per m/s while the FI's flattens) checked with its numbers."""
 

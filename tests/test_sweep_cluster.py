@@ -6,6 +6,7 @@ wait polls with a deadline."""
 from __future__ import annotations
 
 import threading
+import warnings
 
 import numpy as np
 import pytest
@@ -26,7 +27,9 @@ DEADLINE = 120.0  # s: the machine is shared; every wait returns as soon as its 
 
 @pytest.fixture(scope="module")
 def client():
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    with warnings.catch_warnings():  # the health page's port 8787, taken by a cluster of a parallel test worker
+        warnings.filterwarnings("ignore", message="Port .* is already in use")
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
     c = Client(cluster)
     yield c
     c.close()

@@ -13,6 +13,8 @@ while it coincides with it (it would only tint it), fully shown once it has clea
 
 from __future__ import annotations
 
+import threading
+import weakref
 from typing import Any
 
 import numpy as np
@@ -64,6 +66,28 @@ def mesh_placements(model: Any, urdf: Any) -> list[tuple[int, str, np.ndarray, A
     return out
 
 
+_PLACEMENTS: dict[int, tuple[weakref.ref, tuple]] = {}
+_PLACEMENTS_LOCK = threading.Lock()
+
+
+def model_placements(model: Any) -> tuple[tuple[int, str, np.ndarray, Any], ...]:
+    """:func:`mesh_placements` of ``model.new_urdf()``, loaded once per model object.
+
+    The main arm and its ghosts show the same robot: loading its meshes once instead of once per view takes
+    a robot switch from four mesh loads to one. The meshes are shared read-only (a view transforms copies).
+    """
+    key = id(model)
+    with _PLACEMENTS_LOCK:
+        hit = _PLACEMENTS.get(key)
+    if hit is not None and hit[0]() is model:
+        return hit[1]
+    placements = tuple(mesh_placements(model, model.new_urdf()))  # never the simulation's urdf
+    with _PLACEMENTS_LOCK:
+        # Forgotten with the model (an id is reused only after its object is gone).
+        _PLACEMENTS[key] = (weakref.ref(model, lambda _ref, k=key: _PLACEMENTS.pop(k, None)), placements)
+    return placements
+
+
 class RobotView:
     """One robot in the scene.
 
@@ -77,11 +101,11 @@ class RobotView:
     def __init__(self, server: viser.ViserServer, model: Any, root: str, color: tuple | None) -> None:
         import trimesh
 
-        self.placements = mesh_placements(model, model.new_urdf())  # never the simulation's urdf
+        self.placements = model_placements(model)
         chain = model.chain
         groups: dict[int, list[Any]] = {}
         for group, _name, T_group_geom, mesh in self.placements:
-            m = mesh.copy()
+            m = mesh.copy()  # the shared mesh stays in the URDF's frame
             m.apply_transform(T_group_geom)
             groups.setdefault(group, []).append(m)
         self.root = server.scene.add_frame(root, show_axes=False)

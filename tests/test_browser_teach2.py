@@ -181,6 +181,10 @@ def test_ellipsoids_at_a_singularity_a_click_on_the_atlas_and_a_replay(running_d
                 time_box = replay.locator("input").first
                 time_box.wait_for(timeout=TIMEOUT)
                 assert float(time_box.input_value(timeout=TIMEOUT)) >= 0.0
+                # It plays: the time advances (it loops over the 3 s recording, so poll for a value past 0.5 s).
+                assert wait_for(lambda: float(time_box.input_value(timeout=TIMEOUT)) >= 0.5, 120, every=0.2), (
+                    time_box.input_value(timeout=TIMEOUT)
+                )
                 assert any(u.endswith("/recording.viser") and code == 200 for u, code in fetched), fetched
                 offline = f"http://127.0.0.1:{player.port}/"
                 assert all(u.startswith(offline) for u, _ in fetched if u.startswith("http")), fetched  # nothing else

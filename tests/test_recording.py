@@ -8,7 +8,6 @@ import io
 import json
 import subprocess
 import sys
-import time
 import urllib.error
 import urllib.request
 import zipfile
@@ -16,6 +15,7 @@ import zipfile
 import numpy as np
 import pytest
 import viser
+from conftest import wait_for
 from fake_clock import FakeClock
 
 import robots
@@ -305,14 +305,17 @@ def test_replay_cli_refuses_bad_files_in_one_line_and_serves_a_good_one(tmp_path
         line = proc.stdout.readline()
         assert "fi-demo replay: ur5, 1.0 s; open http://127.0.0.1:" in line, line + proc.stderr.read()
         url = line.split("open ")[1].strip()
-        deadline = time.monotonic() + 60
-        body = None
-        while body is None and time.monotonic() < deadline:
+        fetched = []
+
+        def served() -> bool:
             try:
-                body = urllib.request.urlopen(url.split("?")[0] + "recording.viser", timeout=10).read()
+                fetched.append(urllib.request.urlopen(url.split("?")[0] + "recording.viser", timeout=10).read())
             except urllib.error.URLError:
-                time.sleep(0.2)
-        assert body == members["scene.viser"]
+                return False
+            return True
+
+        assert wait_for(served, timeout=60, every=0.2), "the recording was never served"
+        assert fetched[-1] == members["scene.viser"]
     finally:
         proc.terminate()
         assert proc.wait(timeout=30) == 0

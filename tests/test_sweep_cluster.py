@@ -152,3 +152,14 @@ def test_cancel_stops_the_tiles_running_on_the_cluster(client):
     thread.join(DEADLINE)
     assert not thread.is_alive() and "error" in outcome
     assert wait_for(lambda: busy() == 0, timeout=DEADLINE), f"still running: {client.processing()}"
+
+
+def test_the_local_cluster_keeps_glibc_s_default_malloc_in_its_workers():
+    # Dask's MALLOC_TRIM_THRESHOLD_ also pins glibc's mmap threshold: large tiles then cost 1.6x per cell.
+    import os
+
+    from app.sweep.cluster import ClusterSpec, open_executor
+
+    with open_executor(ClusterSpec(workers=1)) as executor:
+        seen = executor.client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
+    assert list(seen.values()) == [None]

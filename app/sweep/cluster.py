@@ -202,6 +202,15 @@ def _sigint_ignored() -> Iterator[None]:
 
 
 @contextlib.contextmanager
+def _glibc_default_malloc() -> Iterator[None]:
+    """Nannies started in the block do not set ``MALLOC_TRIM_THRESHOLD_`` in their workers (see the caller)."""
+    import dask
+
+    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+        yield
+
+
+@contextlib.contextmanager
 def open_executor(spec: ClusterSpec) -> Iterator[DaskExecutor]:
     """A :class:`DaskExecutor` on the cluster of ``spec``; a local cluster is closed (its processes ended)
     when the block exits, however it exits.
@@ -218,7 +227,10 @@ def open_executor(spec: ClusterSpec) -> Iterator[DaskExecutor]:
             # One thread per process: a tile is NumPy on small matrices, the GIL would serialise threads.
             # SIGINT ignored: the workers inherit it, Ctrl-C is this process's to handle. Without a dashboard the
             # scheduler still serves its health page on 8787, and warns when another cluster holds that port.
-            with _sigint_ignored(), warnings.catch_warnings():
+            # Dask's nannies set MALLOC_TRIM_THRESHOLD_ in their workers, which also fixes glibc's mmap threshold at
+            # 128 KiB: every temporary of a large tile (576 cells x 6 x 6 doubles is 166 KB) is then mmap'd and
+            # page-faulted afresh, and a worker ran 1.6x the in-process CPU per cell. Our workers keep glibc's default.
+            with _sigint_ignored(), warnings.catch_warnings(), _glibc_default_malloc():
                 warnings.filterwarnings("ignore", message="Port .* is already in use")
                 # silence_logs: the worker processes' own loggers (a stopping worker logs the scheduler it lost,
                 # with a traceback); a tile's failure still comes back through its future.

@@ -36,8 +36,10 @@ CONTEXTS = ("spawn", "forkserver")
 STATES = ("running", "done", "cancelled", "failed")
 PROGRESS_PERIOD = 0.05
 """Seconds between two progress messages of the worker (the engine reports more often)."""
-NICENESS = 19
-"""The worker's ``os.nice`` increment: the lowest priority, so it runs on the time the demo leaves."""
+NICENESS = 5
+"""The worker's ``os.nice`` level. Below normal, so that on a busy machine the live simulation wins: CFS gives a
+nice-5 process about a third of a normal one's share. Not the lowest (19, a 70th): beside four busy processes
+that let the worker no more than 0.4 % of a core, and a gain map the user asked for never finished."""
 WATCH_PERIOD = 0.5
 """Seconds between two checks, in the worker, that its parent is still alive."""
 EXIT_ORPHANED = 3
@@ -59,8 +61,7 @@ class Progress:
 
 
 def _lower_priority(pid: int) -> None:
-    """Background work: the live simulation (and the browser) come first when the machine is busy. On 2 shared
-    cores a worker at the demo's priority halves its real-time factor."""
+    """Background work: the live simulation (and the browser) come first when the machine is busy (NICENESS)."""
     import os
 
     try:

@@ -21,6 +21,8 @@ def test_sweep_writes_csv_png_and_summary(tmp_path, capsys):
     assert code == 0, captured.err
     assert "\r" not in captured.err and "%" not in captured.err  # no progress bar when stderr is not a terminal
     assert "1 tiles run, 0 resumed" in captured.out
+    hint = captured.out.split("on the grid's edge (")[1]  # 2 values of Λ_p: every cell is on its edge
+    assert "Λ_p = " in hint and hint.rstrip().endswith("extend the range")
     assert sorted(p.name for p in out.iterdir()) == ["summary.json", "sweep.csv", "sweep.png", "tiles"]
     rows = list(csv.DictReader((out / "sweep.csv").open()))
     assert len(rows) == 6

@@ -263,3 +263,26 @@ def test_the_engine_imports_neither_viser_nor_matplotlib():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def _axis(name: str, values: np.ndarray) -> grid.GainAxis:
+    return grid.GainAxis(name, values, float(values[0]), "1/s")
+
+
+@pytest.mark.parametrize(
+    ("cell", "named"),
+    [((5, 11), ["Γ = 1e+06: the optimum may lie beyond"]), ((0, 4), ["Λ_p = 0.01: the optimum may lie below"]),
+     ((0, 11), ["Γ = 1e+06", "Λ_p = 0.01"]), ((5, 6), [])],
+)  # fmt: skip
+def test_a_best_cell_on_the_grid_edge_gets_a_hint_naming_the_gain_and_side(cell, named):
+    g = grid.Grid(_axis("gamma", np.geomspace(1.0, 1e6, 12)), _axis("lambda_p", np.geomspace(0.01, 1e2, 12)))
+    hint = g.edge_hint(cell)  # (iy, ix)
+    if not named:
+        assert hint is None
+    else:
+        assert hint.endswith("extend the range") and all(n in hint for n in named), hint
+
+
+def test_an_axis_of_one_value_is_no_edge():
+    g = grid.Grid(_axis("gamma", np.array([1e4])), _axis("lambda_p", np.geomspace(0.01, 1e2, 5)))
+    assert g.edge_hint((2, 0)) is None

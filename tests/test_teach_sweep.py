@@ -195,6 +195,7 @@ def test_the_panel_runs_a_sweep_and_shows_the_heat_maps(ur5):
         demo.render_once()
         assert panel.gui_image.visible and panel.gui_image.image.shape == demo.runner.frame.sweep.image.shape
         assert not panel.gui_progress.visible and panel.gui_best.visible and "Done" in panel.gui_message.content
+        assert "extend the range" in panel.gui_message.content  # on a 2 x 2 grid every cell is on the edge
     finally:
         demo.stop()
         server.stop()

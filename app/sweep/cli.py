@@ -321,6 +321,8 @@ def main(argv: list[str] | None = None) -> int:
     else:
         r = results[best[0]]
         told = f"best {r.label}: {r.gains_at(best[1])} score {r.score[best[1]]:.4g}"
+        hint = r.grid.edge_hint(best[1])
+        told += "" if hint is None else f"; {hint}"
     print(
         f"wrote {out}/sweep.csv, sweep.png, summary.json in {time.perf_counter() - start:.1f} s "
         f"({sum(r.tiles for r in results) - resumed} tiles run, {resumed} resumed); {told}"

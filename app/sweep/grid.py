@@ -235,6 +235,19 @@ class Grid:
         """``{gain: value}`` of one cell, given as an index tuple in :attr:`shape` order (..., iy, ix)."""
         return {a.name: float(a.values[i]) for a, i in zip(self.axes, reversed(cell), strict=True)}
 
+    def edge_hint(self, cell: tuple[int, ...]) -> str | None:
+        """A one-line hint when ``cell`` (:attr:`shape` order) lies on the grid's edge along some axis of 2 or
+        more values, where the best cell may be the edge of the range rather than an optimum; else None."""
+        hints = []
+        for axis, i in zip(self.axes, reversed(cell), strict=True):
+            last = len(axis.values) - 1
+            if last >= 1 and i in (0, last):
+                side = "below" if i == 0 else "beyond"
+                hints.append(f"{GAINS[axis.name].label} = {axis.values[i]:.3g}: the optimum may lie {side} it")
+        if not hints:
+            return None
+        return "the best cell is on the grid's edge (" + "; ".join(hints) + "): extend the range"
+
 
 _NUMBER = r"[-+]?(?:\d{1,20}(?:\.\d{0,20})?|\.\d{1,20})(?:[eE][-+]?\d{1,3})?"
 _RANGE = re.compile(rf"({_NUMBER}):({_NUMBER}):(\d{{1,3}})(?::(log|lin))?")

@@ -120,4 +120,7 @@ def _message(sweep: SweepFrame) -> str:
         return f"Sweeping: {sweep.message} ({100 * sweep.fraction:.0f} %)"
     if sweep.state == "idle":
         return ""
-    return {"done": "**Done:** ", "cancelled": "", "failed": "**Failed:** "}[sweep.state] + sweep.message
+    text = {"done": "**Done:** ", "cancelled": "", "failed": "**Failed:** "}[sweep.state] + sweep.message
+    result = sweep.result if sweep.state == "done" else None
+    hint = None if result is None or result.best is None else result.grid.edge_hint(result.best)
+    return text if hint is None else f"{text}  \n{hint[0].upper()}{hint[1:]}."

@@ -306,3 +306,12 @@ def test_dls_damping_reads_the_task_rows_not_the_objective_row():
     w = float(np.sqrt(np.linalg.det(K @ K.T)))
     analysis = compute_filter_analysis(K_aug, dls_delta=0.5, dls_w0=0.5 * w, task_rows=6)
     assert float(analysis.dls_damping) == 0.0
+
+
+def test_rho_exceeds_one_while_sigma_grows_faster_than_the_estimate_follows():
+    # Θ converged on K (Θ = K⁺); then σ_2 doubles at once: Θ still inverts the old σ, it over-inverts by 2x,
+    # ρ^M = (σ_new / σ_old)² = 4 along that direction (the filter view's legend explains values above 1).
+    K_old = np.diag([1.0, 0.5, 0.1])
+    K_new = np.diag([1.0, 0.5, 0.2])
+    a = compute_filter_analysis(K_new, np.linalg.pinv(K_old), gamma=1.0)
+    np.testing.assert_allclose(a.fi_fraction, [1.0, 1.0, 4.0], rtol=1e-12)

@@ -61,6 +61,7 @@ def test_rho_converges_to_one_on_a_regular_pose_in_the_running_session(clocked):
     np.testing.assert_allclose(f.tau, 1.0 / (2 * 100.0 * f.sigma**2), rtol=1e-9)  # composite law
     np.testing.assert_allclose(f.pinv_gain, 1.0 / f.sigma, rtol=1e-12)
     assert f.weakest == 5 and "inverted like pinv" in f.text
+    assert "above 1 while σ grows" in table(f)  # the legend says what ρ > 1 means (over-inverting)
     # The arrow starts at the controlled point, along a unit direction, longer by sigma_min x 1 rad.
     np.testing.assert_allclose(f.arrow_start, frame.ee_position, atol=1e-12)
     reach = frame.robot.geometry.reach

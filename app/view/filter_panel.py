@@ -50,7 +50,11 @@ def table(f: FilterFrame) -> str:
         rows.append("| " + " | ".join(cells) + " |")
     damping = f"DLS damping λ² = {f.dls_damping:.2g} m²" if f.dls_damping > 0 else "DLS undamped (w ≥ w0)"
     arrow = " The orange arrow points along it." if np.any(f.arrow_vector) else ""
-    legend = "ρ: 1 = inverted like pinv, 0 = filtered out; τ: the FI's time constant along the direction."
+    legend = (
+        "ρ: 1 = inverted like pinv, 0 = filtered out; above 1 while σ grows faster than the estimate follows "
+        "(Θ still inverts the smaller σ of a moment ago: it over-inverts, then settles back to 1); "
+        "τ: the FI's time constant along the direction."
+    )
     return "\n".join(rows) + f"\n\n{f.text}.{arrow}  \n{damping}. _{legend}_"
 
 

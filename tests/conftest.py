@@ -61,3 +61,27 @@ def start_demo():
     for srv, demo in started:
         demo.stop()
         srv.stop()
+
+
+@pytest.fixture
+def make_demo():
+    """``make_demo(model, ghosts=("dls", "pinv"), robots=None)``: an ``app.demo.Demo`` on its own local viser
+    server (127.0.0.1, a free port) and a synchronously driven ``Runner``; ``robots`` is the dropdown's
+    ``{name: (name, None)}`` (default: the model's own name). Every demo made is stopped at the end."""
+    import viser
+
+    from app.demo import Demo
+    from app.session.runner import Runner
+
+    made = []
+
+    def make(model, ghosts=("dls", "pinv"), robots=None):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        choices = {name: (name, None) for name in (robots or [model.name])}
+        made.append((server, Demo(server, Runner(model, ghosts=ghosts), choices)))
+        return made[-1][1]
+
+    yield make
+    for server, demo in made:
+        demo.stop()
+        server.stop()

@@ -19,7 +19,6 @@ from conftest import wait_for
 from fake_clock import FakeClock
 
 import robots
-from app.demo import Demo
 from app.replay.player import Player
 from app.session import commands as cmd
 from app.session import recording_file, scenario_file
@@ -161,12 +160,8 @@ def test_the_demo_starts_from_a_scenario_file(tmp_path, ur5, start_demo):
 
 # ---------------------------------------------------------------------------------------------- recordings
 @pytest.fixture
-def demo(ur5):
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    d = Demo(server, Runner(ur5, ghosts=("dls", "pinv")), {"ur5": ("ur5", None)})
-    yield d
-    d.stop()
-    server.stop()
+def demo(ur5, make_demo):
+    return make_demo(ur5, ghosts=("dls", "pinv"))
 
 
 def _record(demo, seconds: float) -> tuple[str, bytes]:

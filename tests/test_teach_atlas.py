@@ -7,10 +7,8 @@ import re
 
 import numpy as np
 import pytest
-import viser
 
 import robots
-from app.demo import Demo
 from app.session import commands as cmd
 from app.session import teach_commands as tc
 from app.session.runner import Runner
@@ -109,12 +107,8 @@ def test_a_click_ray_finds_the_cell_it_hits(ur5, planar):
 
 
 @pytest.fixture
-def demo(ur5):
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    d = Demo(server, Runner(ur5, ghosts=("dls", "pinv")), {"ur5": ("ur5", None), "planar_3r": ("planar_3r", None)})
-    yield d
-    d.stop()
-    server.stop()
+def demo(ur5, make_demo):
+    return make_demo(ur5, robots=["ur5", "planar_3r"])
 
 
 class Click:

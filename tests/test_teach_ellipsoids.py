@@ -8,11 +8,9 @@ import re
 
 import numpy as np
 import pytest
-import viser
 from fake_clock import FakeClock
 
 import fi_core as fc
-from app.demo import Demo
 from app.session import commands as cmd
 from app.session import teach_commands as tc
 from app.session.runner import Runner
@@ -152,12 +150,8 @@ def test_a_centimetre_case_is_shown_in_si(ur5):
 
 
 @pytest.fixture
-def demo(ur5):
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    d = Demo(server, Runner(ur5, ghosts=("dls", "pinv")), {"ur5": ("ur5", None)})
-    yield d
-    d.stop()
-    server.stop()
+def demo(ur5, make_demo):
+    return make_demo(ur5, ghosts=("dls", "pinv"))
 
 
 def test_the_panel_and_the_scene_follow_the_frame(demo):

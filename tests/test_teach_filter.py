@@ -5,11 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import viser
 
 import fi_core as fc
 import robots
-from app.demo import Demo
 from app.session import commands as cmd
 from app.session import filter_watch
 from app.session import teach_commands as tc
@@ -147,12 +145,8 @@ def test_to_frame_never_lets_a_nan_reach_the_arrow():
 
 
 @pytest.fixture
-def demo(ur5):
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    d = Demo(server, Runner(ur5, ghosts=()), {"ur5": ("ur5", None)})
-    yield d
-    d.stop()
-    server.stop()
+def demo(ur5, make_demo):
+    return make_demo(ur5, ghosts=())
 
 
 def test_the_panel_shows_the_numbers_and_the_arrow_follows_the_frame(demo):

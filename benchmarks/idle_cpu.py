@@ -1,23 +1,31 @@
-"""CPU of an idle demo server: no browser connected, nothing but the default (dragged, static) target.
+"""CPU of an idle demo server: the default (dragged, still) target, with 0 and with 1 client watching.
 
-    python benchmarks/idle_cpu.py [--seconds 10] [--repeats 3]    # --quick: one window of 2 s
+    python benchmarks/idle_cpu.py [--seconds 10] [--repeats 3] [--clients 0,1]   # --quick: one 2 s window each
 
-Starts ``python -m app.cli --port 0`` in its own process, waits until it prints its URL, then reads the
-process's user + system CPU time from /proc over ``--seconds`` of wall time, ``--repeats`` times, and
-prints a table (% of one core per window, and the median). Bounded: the server is stopped at the end; a
-server that exits or prints no URL within 180 s ends the run with one line.
+Starts ``python -m app.cli --port 0`` in its own process, waits until it prints its URL; for each count of
+``--clients``, connects that many raw websocket clients (in this process) that register as a tab does
+(the camera message, through the guard's Origin check) and read everything the server sends, waits 5 s
+(start-up work, and the second of stillness after which the simulation rests), then reads the server's
+user + system CPU time from /proc over ``--seconds`` of wall time, ``--repeats`` times. Prints a table (%
+of one core per window, and the median). Bounded: the server is stopped at the end; a server that exits or
+prints no URL within 180 s, or a client the server never serves, ends the run with one line.
 """
 
 from __future__ import annotations
 
 import argparse
+import asyncio
 import os
 import statistics
 import sys
+import threading
 import time
 from pathlib import Path
 
-from bench_support import Child, run  # benchmarks/ is on sys.path when this script runs
+from bench_support import BenchmarkError, Child, run  # benchmarks/ is on sys.path when this script runs
+
+SETTLE = 5.0
+"""Wall seconds after the clients joined before measuring (start-up work; the simulation's rest)."""
 
 
 def cpu_seconds(pid: int) -> float:
@@ -26,30 +34,92 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+class Watchers:
+    """``count`` registered raw websocket clients on their own asyncio loop thread, reading everything."""
+
+    def __init__(self, port: int, count: int) -> None:
+        self.port, self.count = port, count
+        self.ready = threading.Event()
+        self.error: str | None = None
+        self.frames = 0
+        self._loop = asyncio.new_event_loop()
+        self._thread = threading.Thread(target=self._loop.run_forever, daemon=True)
+
+    async def _client(self, served: list[int]) -> None:
+        import websockets.asyncio.client
+
+        from tests.ws_client import CAMERA, SUBPROTOCOL, decode_frame, encode
+
+        url, origin = f"ws://127.0.0.1:{self.port}", f"http://127.0.0.1:{self.port}"
+        try:
+            async with websockets.asyncio.client.connect(
+                url, origin=origin, subprotocols=[SUBPROTOCOL], max_size=None, open_timeout=60
+            ) as ws:
+                await ws.send(encode(CAMERA))
+                async for frame in ws:
+                    self.frames += 1
+                    if any(m["type"] == "ReplayDoneMessage" for m in decode_frame(frame)):
+                        served.append(1)
+                        if len(served) == self.count:
+                            self.ready.set()
+        except Exception as exc:  # reported by wait(): a refused client is a failed run, said in one line
+            self.error = f"{type(exc).__name__}: {exc}"
+            self.ready.set()
+
+    def __enter__(self) -> Watchers:
+        self._thread.start()
+        served: list[int] = []
+        self._tasks = [asyncio.run_coroutine_threadsafe(self._client(served), self._loop) for _ in range(self.count)]
+        if self.count == 0:
+            self.ready.set()
+        return self
+
+    def wait(self, timeout: float) -> None:
+        if not self.ready.wait(timeout) or self.error is not None:
+            raise BenchmarkError(f"the clients were not served within {timeout:.0f} s: {self.error or 'no reply'}")
+
+    def __exit__(self, *exc: object) -> None:
+        for task in self._tasks:
+            task.cancel()
+        self._loop.call_soon_threadsafe(self._loop.stop)
+        self._thread.join(10)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--robot", default="ur5")
+    parser.add_argument("--clients", default="0,1", help="comma list of client counts, measured in turn")
     parser.add_argument("--quick", action="store_true", help="one window of 2 s (a smoke run)")
     args = parser.parse_args()
     if args.quick:
         args.seconds, args.repeats = 2.0, 1
-    server = Child([sys.executable, "-m", "app.cli", "--port", "0", "--robot", args.robot], "the demo server")
     try:
-        server.wait_for(r"open http://", timeout=180)
-        time.sleep(3.0)  # start-up work (meshes, first frames) is not idle cost
-        shares = []
-        for _ in range(args.repeats):
-            c0, w0 = cpu_seconds(server.proc.pid), time.monotonic()
-            time.sleep(args.seconds)
-            server.check_alive()
-            shares.append(100.0 * (cpu_seconds(server.proc.pid) - c0) / (time.monotonic() - w0))
-        print("| robot | window | CPU per window, % of one core | median |\n|---|---|---|---|")
-        print(f"| {args.robot} | {args.seconds:g} s | {', '.join(f'{s:.1f}' for s in shares)} | "
-              f"{statistics.median(shares):.1f} % |")  # fmt: skip
+        counts = [int(c) for c in args.clients.split(",")]
+    except ValueError:
+        raise BenchmarkError(f"--clients {args.clients!r}: expected a comma list of counts, e.g. 0,1") from None
+    server = Child([sys.executable, "-m", "app.cli", "--port", "0", "--robot", args.robot], "the demo server")
+    rows = []
+    try:
+        port = int(server.wait_for(r"open http://127\.0\.0\.1:(\d+)", timeout=180).group(1))
+        for count in counts:
+            with Watchers(port, count) as watchers:
+                watchers.wait(180)
+                time.sleep(SETTLE)  # pacing the measurement: start-up work and the rest are not idle cost
+                shares = []
+                for _ in range(args.repeats):
+                    c0, w0 = cpu_seconds(server.proc.pid), time.monotonic()
+                    time.sleep(args.seconds)  # the measured window
+                    server.check_alive()
+                    shares.append(100.0 * (cpu_seconds(server.proc.pid) - c0) / (time.monotonic() - w0))
+            rows.append((count, shares))
     finally:
         server.stop()
+    print("| robot | clients | window | CPU per window, % of one core | median |\n|---|---|---|---|---|")
+    for count, shares in rows:
+        print(f"| {args.robot} | {count} | {args.seconds:g} s | {', '.join(f'{s:.1f}' for s in shares)} | "
+              f"{statistics.median(shares):.1f} % |")  # fmt: skip
     return 0
 
 

@@ -36,7 +36,10 @@ def clock():
 
 @pytest.fixture
 def paced(ur5, clock):
-    return Runner(ur5, ghosts=(), clock=clock)
+    r = Runner(ur5, ghosts=(), clock=clock)
+    r.submit(cmd.SetTargetSource("circle"))  # a moving target: a still one rests after a second (test_rest.py)
+    r.process_pending()
+    return r
 
 
 def test_the_steps_due_follow_the_clock(paced, clock):

@@ -24,6 +24,7 @@ HANDLERS: dict[type, Callable[[Session, Any], None]] = {**dispatch.HANDLERS, **t
 def apply(session: Session, command: Any) -> None:
     """Apply one command; a rejected one only sets the notice (nothing else changes)."""
     session.recorder.force()  # the next step shows the effect at once (status line, plots)
+    session.rest(False)  # whatever it changes, the simulation runs again (the runner rests it when still)
     handler = HANDLERS.get(type(command))
     if handler is None:
         session.notice = f"unknown command {command!r}"

@@ -131,6 +131,8 @@ class Frame:
     ghost_choices: tuple[str, ...]
     """The ghosts enabled in the panel, shown or not."""
     playing: bool
+    resting: bool
+    """Nothing moves: the runner steps nothing until a command arrives (``app.session.rest``)."""
     error: str | None
     """Why the run paused (a failed step), or None."""
     notice: str | None
@@ -257,6 +259,7 @@ class FrameBuilder:
             ghosts=s.arms.ghosts,
             ghost_choices=s.arms.enabled_ghosts,
             playing=s.playing,
+            resting=s.resting,
             error=s.error,
             notice=s.notice,
             warning=warning,

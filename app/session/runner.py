@@ -26,7 +26,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import fi_core as fc
-from app.session import command_table
+from app.session import command_table, rest
 from app.session import commands as cmd
 from app.session.arms import GHOST_METHODS
 from app.session.frame import Frame, FrameBuilder
@@ -37,7 +37,7 @@ from app.session.session import Session
 logger = logging.getLogger(__name__)
 
 IDLE_PERIOD = 0.5
-"""Wall seconds between wake-ups of the thread while the session is idle (nobody connected)."""
+"""Wall seconds between wake-ups of the thread while the session is idle (nobody connected) or resting."""
 
 
 def default_robot_choices(model: Any, source: tuple[str, str | None]) -> dict[str, tuple[str, str | None]]:
@@ -115,6 +115,7 @@ class Runner:
         self._batch_period = float(batch_period)
         self._pacer = Pacer(self.dt, max_lag, clock())
         self._rate = RateMeter(clock())
+        self._rest_checked = clock()
         self._builder = FrameBuilder()
         self._seq = 0
         self.frame: Frame
@@ -176,12 +177,14 @@ class Runner:
             self._queue.append((0, loaded))
         self._wake.set()
 
-    def _drain(self) -> None:
+    def _drain(self) -> bool:
+        """Apply the queued commands; True if there were any."""
         with self._queue_lock:
             pending, self._queue = self._queue, []
         for ticket, command in pending:
             command_table.apply(self._session, command)
             self._applied = max(self._applied, ticket)
+        return bool(pending)
 
     # ------------------------------------------------------------------ synchronous driving (tests)
     def process_pending(self) -> Frame:
@@ -220,9 +223,15 @@ class Runner:
         """
         s = self._session
         with self._lock:
-            self._drain()
+            was_resting = s.resting
+            commanded = self._drain()
         now = self._clock()
-        due = self._pacer.due(now, s.time_scale, s.playing and not s.idle)  # idle: owes nothing, no jump
+        if commanded:  # the next rest check comes after the change has had time to show in the history
+            self._rest_checked = now
+            if was_resting and not s.resting:
+                self._pacer.due(now, 0.0, False)  # woken: nothing is owed for the time at rest
+        active = s.playing and not s.idle and not s.resting  # idle or resting: owes nothing, no jump on waking
+        due = self._pacer.due(now, s.time_scale, active)
         ran = 0
         while ran < due and not self._stop.is_set():
             with self._lock:
@@ -236,7 +245,12 @@ class Runner:
                 break
         self._pacer.paid(ran)
         with self._lock:
-            self._publish()
+            rested = s.resting
+            if active and now - self._rest_checked >= rest.REST_CHECK:
+                self._rest_checked = now
+                s.rest(rest.at_rest(s))  # nothing moves: no steps and no frames until a command arrives
+            if ran or commanded or not (rested and s.resting):  # one frame says it rests, then none
+                self._publish()
         return ran
 
     # ------------------------------------------------------------------ the thread
@@ -267,7 +281,8 @@ class Runner:
                 self.tick()
                 if not self._pacer.behind:  # up to date: sleep until the next batch (or a command)
                     # Nobody watching: wake up rarely (a command, e.g. a browser connecting, wakes it at once).
-                    self._wake.wait(IDLE_PERIOD if self._session.idle else self._batch_period)
+                    quiet = self._session.idle or self._session.resting
+                    self._wake.wait(IDLE_PERIOD if quiet else self._batch_period)
                     self._wake.clear()
                 else:  # behind: yield the GIL briefly (the render thread needs it too), then catch up
                     time.sleep(0)
@@ -285,7 +300,7 @@ class Runner:
     def _publish(self) -> None:
         s = self._session
         now = self._clock()
-        self._rate.update(now, s.recorder.time(s.arms.main.t), s.steps, s.playing)
+        self._rate.update(now, s.recorder.time(s.arms.main.t), s.steps, s.playing and not s.resting)
         s.teaching.update(s, now)
         self._seq += 1
         self.frame = self._builder.build(s, self._seq, self._applied, (self._rate.rtf, self._rate.step_rate))

@@ -102,6 +102,8 @@ class Session:
         self.playing = True
         self.idle = False
         """True while nobody watches (no browser connected): the runner steps nothing, and owes nothing."""
+        self.resting = False
+        """True while nothing moves (``app.session.rest.at_rest``): the runner steps nothing until a command."""
         self.error: str | None = None
         self.paused_by_error = False
         self.notice: str | None = None
@@ -263,6 +265,10 @@ class Session:
         return f"left {name}" + (": its joint locks are released" if locked else "")
 
     # ------------------------------------------------------------------ running
+    def rest(self, resting: bool) -> None:
+        """Stop stepping while nothing moves (the runner, after ``rest.at_rest``), or wake up (any command)."""
+        self.resting = bool(resting)
+
     def pause_with_error(self, message: str) -> None:
         self.playing = False
         self.paused_by_error = True

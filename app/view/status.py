@@ -9,6 +9,8 @@ def status_text(frame: Frame) -> str:
     """The status line: method, robot, time and RTF; then the near-singular warning, the error, a notice."""
     main = frame.arms["main"]
     state = f"RTF {frame.rtf:.2f}" if frame.playing else "paused"
+    if frame.playing and frame.resting:
+        state = "at rest (nothing moves: the simulation waits for a change)"
     lines = [f"**{main.label}** on {frame.robot.name} · t = {frame.t:.2f} s · {state}"]
     if frame.case is not None:
         lines.append(f"Playing the paper's {frame.case}" + (" (simulated in cm)." if frame.units == "cm" else "."))
@@ -40,6 +42,8 @@ def rate_text(frame: Frame) -> str:
     """Readouts of the Simulation folder: step rate, real-time factor, cost of a step."""
     if not frame.playing:
         return "paused"
+    if frame.resting:
+        return "at rest: no steps until the target or a setting changes"
     arms = len(frame.arms)
     slow = " (slower than real time: the machine cannot keep up)" if frame.rtf < 0.98 * frame.time_scale else ""
     return (

@@ -7,6 +7,7 @@ The loop:
 
 * :mod:`~app.session.runner`: the one writer thread (queue, tickets, pacing loop, fault containment);
 * :mod:`~app.session.pacing`: steps due against an injected clock, real-time factor;
+* :mod:`~app.session.rest`: when nothing moves, so that the runner stops stepping until a command;
 * :mod:`~app.session.commands`: what the view may ask (frozen values, SI units);
 * :mod:`~app.session.command_table`: every command type -> its handler, and ``apply`` (a refusal becomes
   the notice);

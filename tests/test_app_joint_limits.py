@@ -166,3 +166,19 @@ def test_the_folder_and_the_chart_on_a_headless_server(ur5):
     finally:
         demo.stop()
         server.stop()
+
+
+def test_the_status_warns_when_the_main_arm_is_past_a_joint_limit(runner):
+    import dataclasses
+
+    from app.session.joint_limits import JointLimitFrame
+    from app.view.status import status_text
+
+    frame = runner.advance(1)
+    assert "past a joint limit" not in status_text(frame)
+    chain = frame.robot.chain
+    q = np.clip(np.array(frame.arms["main"].q), chain.lower + 0.5, chain.upper - 0.5)
+    q[1] = chain.lower[1] - 0.25  # as a case or a drag can leave it, with the mode off
+    past = JointLimitFrame.of(runner.session.joint_limits, chain, {"main": q})
+    text = status_text(dataclasses.replace(frame, joint_limits=past))
+    assert "past a joint limit by 0.25 rad" in text and "Respect joint limits" in text

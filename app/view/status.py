@@ -18,6 +18,11 @@ def status_text(frame: Frame) -> str:
         lines.append(f"**Error:** {frame.error}. Press **Reset** to recover.")
     if frame.warning is not None:
         lines.append(f"**Warning:** {frame.warning}")
+    past = frame.joint_limits.margins.get("main", 0.0)
+    if past < 0.0:  # a case or a drag can take the arm there: the joint-limit mode is off by default
+        fix = "" if frame.joint_limits.enabled else " (Joint limits → Respect joint limits keeps it inside)"
+        unit = "rad" if all(j.joint_type != "prismatic" for j in frame.robot.chain.joints) else "rad or m"
+        lines.append(f"**Warning:** the main arm is past a joint limit by {-past:.3g} {unit}{fix}")
     diag = main.diagnostics
     if diag is not None:
         limit = frame.params.joint_speed_limit

@@ -43,6 +43,7 @@ class Watchers:
         self.error: str | None = None
         self.frames = 0
         self._loop = asyncio.new_event_loop()
+        self._stop = asyncio.Event()  # bound to the loop that first waits on it (Python >= 3.10)
         self._thread = threading.Thread(target=self._loop.run_forever, daemon=True)
 
     async def _client(self, served: list[int]) -> None:
@@ -66,10 +67,17 @@ class Watchers:
             self.error = f"{type(exc).__name__}: {exc}"
             self.ready.set()
 
+    async def _main(self) -> None:
+        served: list[int] = []
+        tasks = [asyncio.create_task(self._client(served)) for _ in range(self.count)]
+        await self._stop.wait()
+        for task in tasks:  # closed before the loop stops: no task is left pending
+            task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+
     def __enter__(self) -> Watchers:
         self._thread.start()
-        served: list[int] = []
-        self._tasks = [asyncio.run_coroutine_threadsafe(self._client(served), self._loop) for _ in range(self.count)]
+        self._done = asyncio.run_coroutine_threadsafe(self._main(), self._loop)
         if self.count == 0:
             self.ready.set()
         return self
@@ -79,8 +87,8 @@ class Watchers:
             raise BenchmarkError(f"the clients were not served within {timeout:.0f} s: {self.error or 'no reply'}")
 
     def __exit__(self, *exc: object) -> None:
-        for task in self._tasks:
-            task.cancel()
+        self._loop.call_soon_threadsafe(self._stop.set)
+        self._done.result(timeout=30)
         self._loop.call_soon_threadsafe(self._loop.stop)
         self._thread.join(10)
 

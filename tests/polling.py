@@ -6,6 +6,7 @@ Importable without pytest: ``from polling import wait_for`` inside ``tests/`` (p
 
 from __future__ import annotations
 
+import signal
 import time
 from collections.abc import Callable
 
@@ -18,3 +19,10 @@ def wait_for(predicate: Callable[[], object], timeout: float = 20.0, every: floa
             return True
         time.sleep(every)  # pacing the poll, not waiting for a result
     return predicate()
+
+
+def ctrl_c_reaches_the_child() -> None:
+    """``preexec_fn`` for a child that a test stops with SIGINT: a shell's background job (``cmd &``) runs with
+    SIGINT ignored, the child would inherit that across exec, and Python would then install no
+    KeyboardInterrupt handler; the child gets the default, as from a terminal."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 from conftest import wait_for
+from polling import ctrl_c_reaches_the_child
 
 from app import cli, server
 
@@ -96,7 +97,7 @@ def test_cli_lists_robots(capsys):
 def test_command_prints_the_url_and_stops_cleanly_on_ctrl_c():
     proc = subprocess.Popen(
         [sys.executable, "-m", "app.cli", "--robot", "planar_3r", "--port", "0", "--ghosts", "none"],
-        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=ctrl_c_reaches_the_child,
     )  # fmt: skip
     lines: list[str] = []
 

@@ -154,9 +154,13 @@ def test_cancel_stops_the_tiles_running_on_the_cluster(client):
     assert wait_for(lambda: busy() == 0, timeout=DEADLINE), f"still running: {client.processing()}"
 
 
-def test_the_local_cluster_keeps_glibc_s_default_malloc_in_its_workers():
+def test_the_local_cluster_keeps_glibc_s_default_malloc_in_its_workers(monkeypatch):
     # Dask's MALLOC_TRIM_THRESHOLD_ also pins glibc's mmap threshold: large tiles then cost 1.6x per cell.
     import os
+
+    # A nanny writes its variables into its parent's os.environ too (distributed's Nanny._start): the module's
+    # default LocalCluster above left it here; a user's own setting would be respected, and so inherited.
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
 
     from app.sweep.cluster import ClusterSpec, open_executor
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import psutil
 import pytest
 from conftest import wait_for
+from polling import ctrl_c_reaches_the_child
 
 REPO = Path(__file__).resolve().parent.parent
 DEADLINE = 120.0
@@ -69,7 +70,14 @@ def test_ctrl_c_stops_the_local_cluster_and_leaves_no_worker_process(tmp_path):
     cmd = [sys.executable, "-m", "app.cli", "sweep", "--workers", "2", "--grid", "8x8", "--duration", "20"]
     cmd += ["--tile-cells", "8", "--out", str(out)]  # 8 tiles of 20 s: minutes if not stopped
     proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(), cwd=REPO, start_new_session=True
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=_env(),
+        cwd=REPO,
+        start_new_session=True,
+        preexec_fn=ctrl_c_reaches_the_child,
     )  # its own process group, as a shell gives a command: Ctrl-C goes to the whole group
     parent = psutil.Process(proc.pid)
     seen: set[psutil.Process] = set()

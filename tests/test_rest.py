@@ -7,20 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fake_clock import FakeClock
 
 from app.session import commands as cmd
 from app.session import rest
 from app.session import teach_commands as tc
 from app.session.runner import Runner
 from app.view.status import rate_text, status_text
-
-
-class FakeClock:
-    def __init__(self) -> None:
-        self.now = 100.0
-
-    def __call__(self) -> float:
-        return self.now
 
 
 def _run(runner: Runner, clock: FakeClock, seconds: float) -> list[int]:
@@ -34,7 +27,7 @@ def _run(runner: Runner, clock: FakeClock, seconds: float) -> list[int]:
 
 @pytest.fixture
 def clocked(ur5):
-    clock = FakeClock()
+    clock = FakeClock(100.0)
     r = Runner(ur5, clock=clock)  # both ghosts, the target dragged and on the end-effector: nothing moves
     yield r, clock
     r.stop()

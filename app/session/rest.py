@@ -33,9 +33,9 @@ def at_rest(session) -> bool:
         return False
     history = s.recorder.history
     rows = round(REST_SECONDS / s.recorder.record_period)
-    column = history.columns.index("speed_commanded")
     for name in s.arms.running:
-        speeds = history.buffers[name].last(rows)[:, column]
+        buffer = history.buffers[name]
+        speeds = buffer.last(rows)[:, buffer.column("speed_commanded")]
         if len(speeds) < rows or not np.all(speeds < REST_SPEED):
             return False
     return True

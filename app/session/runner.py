@@ -228,8 +228,8 @@ class Runner:
         now = self._clock()
         if commanded:  # the next rest check comes after the change has had time to show in the history
             self._rest_checked = now
-            if was_resting and not s.resting:
-                self._pacer.due(now, 0.0, False)  # woken: nothing is owed for the time at rest
+            if was_resting:  # woken (every command does, command_table.apply): nothing is owed for the rest
+                self._pacer.due(now, 0.0, False)
         active = s.playing and not s.idle and not s.resting  # idle or resting: owes nothing, no jump on waking
         due = self._pacer.due(now, s.time_scale, active)
         ran = 0

@@ -121,6 +121,6 @@ def _message(sweep: SweepFrame) -> str:
     if sweep.state == "idle":
         return ""
     text = {"done": "**Done:** ", "cancelled": "", "failed": "**Failed:** "}[sweep.state] + sweep.message
-    result = sweep.result if sweep.state == "done" else None
-    hint = None if result is None or result.best is None else result.grid.edge_hint(result.best)
+    best = sweep.result.best if sweep.state == "done" and sweep.result is not None else None
+    hint = None if best is None else sweep.result.grid.edge_hint(best)
     return text if hint is None else f"{text}  \n{hint[0].upper()}{hint[1:]}."

@@ -22,7 +22,7 @@ from app.session import case_player
 from app.session import commands as cmd
 from app.session.export import run_csv
 from app.session.runner import Runner
-from app.view import camera, plots
+from app.view import camera, plots, uplot_chart
 from app.view.robot_view import GHOST_OPACITY
 from app.view.scene import Scene
 
@@ -218,19 +218,22 @@ def test_defect6_the_panel_shows_each_cases_claim_and_what_to_watch(demo, name):
 
 
 # ------------------------------------------------------------------ defect 7: plot ticks
-def test_defect7_ticks_show_the_magnitude_of_small_values():
-    (lo, hi), _, labels = plots.linear_ticks(3e-4, 1e-6)
-    assert (lo, hi) == (0.0, 5e-4) and labels[0] == "0" and "0" not in labels[1:]
-    assert labels[-1] == "5e-4" and plots.tick_label(0.002) == "0.002" and plots.tick_label(2.5e5) == "2.5e5"
-    (lo, hi), _, labels = plots.log_ticks(1e-6, 30.0)
-    assert (lo, hi) == (1e-6, 100.0) and labels[0] == "1e-6" and "100" in labels and len(labels) <= 7
+def test_defect7_tick_steps_are_ones_a_three_decimal_label_shows():
+    # uPlot labels ticks with at most 3 decimals: a step of 2.5e-4 printed "0" at every tick.
+    assert min(uplot_chart.INCRS) == 1e-3
+    assert all(f"{step:.3f}" != "0.000" and float(f"{step:.3f}") == pytest.approx(step) for step in uplot_chart.INCRS)
+    assert plots.tick_label(0.002) == "0.002" and plots.tick_label(2.5e5) == "2.5e5"
+    assert plots.tick_label(1e-3) == "0.001"
 
 
-def test_defect7_idle_charts_span_a_small_range_with_labelled_ticks(demo):
+def test_defect7_idle_charts_span_a_small_range_and_the_log_chart_a_fixed_labelled_one(demo):
     show(demo, 400)  # at rest: every error is 0
-    handle = demo.gui.plots.handles["error_position"]
-    assert handle.scales["y"]["range"] == [0.0, 1e-3]
-    assert handle.axes[1]["values"] == ["0", "2.5e-4", "5e-4", "7.5e-4", "0.001"]
+    handles = demo.gui.plots.handles
+    assert handles["error_position"].scales["y"]["range"]["max"]["soft"] == 0.01  # 0 .. 1 cm, not 0 .. 100
+    assert handles["error_position"].axes[1]["incrs"] == uplot_chart.INCRS
+    log = handles["speed_commanded"]
+    assert log.scales["y"]["range"] == list(plots.LOG_RANGE) and log.axes[1]["values"][0] == "0.001"
+    assert min(map(min, log.data[1:])) >= plots.LOG_RANGE[0]  # a converged arm's 0 at the floor, not log(0)
 
 
 # ------------------------------------------------------------------ defect 8: the camera frames the scene
@@ -266,11 +269,11 @@ def test_defect8_frame_view_button(demo):
 # ------------------------------------------------------------------ defect 9: plots that do not apply
 def test_defect9_position_only_hides_the_orientation_plot_and_units_follow_the_task(demo):
     show(demo, 20)
-    assert demo.gui.plots.handles["error_orientation"].visible
+    assert demo.gui.plots.visible("error_orientation")
     assert "[m³]" in demo.gui.plots.handles["manipulability"].title
     demo.runner.submit(cmd.LoadCase("case4"))
     show(demo, 20)
-    assert not demo.gui.plots.handles["error_orientation"].visible
+    assert not demo.gui.plots.visible("error_orientation")
     assert "[m²]" in demo.gui.plots.handles["manipulability"].title
 
 

@@ -16,7 +16,6 @@ from app.paper import cases
 from app.session import commands as cmd
 from app.session.joint_limits import MARGIN, JointLimitSettings, limits_of
 from app.session.runner import Runner
-from app.view.joint_limit_controls import signed_ticks
 
 
 @pytest.fixture(scope="module")
@@ -132,13 +131,6 @@ def test_the_paper_cases_run_without_joint_limits(runner, name):
     assert all(runner.session.arms.sims[n].params.joint_limits is None for n in runner.session.arms.running)
 
 
-def test_signed_ticks_always_show_the_limit():
-    for low, high in [(0.3, 1.6), (-0.7, 2.0), (-0.01, 0.02), (0.0, 0.0), (-3.0, -1.0)]:
-        (lo, hi), splits, labels = signed_ticks(low, high)
-        assert lo <= min(low, 0.0) and hi >= max(high, 0.0) and 0.0 in splits and "0" in labels
-        assert len(splits) <= 8
-
-
 def test_the_folder_and_the_chart_on_a_headless_server(ur5):
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     runner = Runner(ur5)
@@ -152,7 +144,8 @@ def test_the_folder_and_the_chart_on_a_headless_server(ur5):
         # t, the 0 line, one series per running arm
         assert len(data) == 2 + len(runner.session.arms.running) and len(data[0]) > 2
         np.testing.assert_allclose(data[2], np.pi / 2, atol=0.05)  # the UR5's elbow, pi/2 from its limit
-        assert 0.0 in controls.gui_plot.axes[1]["splits"]
+        y = controls.gui_plot.scales["y"]["range"]  # the browser's fit always includes the limit, 0
+        assert y["min"] == {"soft": 0.0, "mode": 1, "pad": 0.0} and y["max"]["soft"] > 0
         controls.gui_enabled.value = True
         controls.gui_gain.value = 1.0  # log10: alpha_l = 10
         runner.settle()

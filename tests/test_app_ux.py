@@ -295,7 +295,7 @@ def test_lambda_o_is_greyed_in_a_position_only_task(demo):
     demo.gui.gui_task.value = "position only"
     settle(demo)
     assert demo.gui.gui_lambda_o.disabled and "position-only" in demo.gui.gui_lambda_o.hint
-    assert not demo.gui.plots.handles["error_orientation"].visible
+    assert not demo.gui.plots.visible("error_orientation")
     demo.gui.gui_task.value = "full pose"
     settle(demo)
     assert not demo.gui.gui_lambda_o.disabled

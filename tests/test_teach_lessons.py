@@ -129,10 +129,9 @@ def test_the_plots_shown_follow_the_frame(ur5):
         demo.runner.advance(30)
         demo.render_once()
         frame = demo.runner.frame
-        handles = demo.gui.plots.handles
-        visible = {c.column for c in charts(frame) if handles[c.column].visible}
+        visible = {c.column for c in charts(frame) if demo.gui.plots.visible(c.column)}
         assert visible == {CHOSEN["error"], CHOSEN["sigma"]}
-        assert all(shown(c, frame) == handles[c.column].visible for c in charts(frame))
+        assert all(shown(c, frame) == demo.gui.plots.visible(c.column) for c in charts(frame))
         # The Lessons folder shows the step, and its Set up button sets it up.
         panel = demo.gui.teach.lessons
         demo.runner.submit(tc.SelectLesson("filtering", 1))

@@ -12,14 +12,15 @@
   capped there, so an arm whose commanded speed is far above it moves slower than its law asks);
 * ||K Theta - I||_F of the FI estimate: how far Theta is from a right inverse (large while K is singular).
 
-The y range and ticks are computed here (:func:`linear_ticks`, :func:`log_ticks`) and sent with their
-labels, because uPlot's default formatter prints anything below 0.0005 as "0": the ticks show the
-magnitude (0.002, 1e-4, ...), and an idle chart (errors of 0) spans a small range, not 0 .. 100.
+The y axes scale themselves in the browser (``app.view.uplot_chart``: a chart's options never change while
+its series stay the same), each spanning at least [0, ``Chart.idle_max``] so that an idle chart (errors of 0)
+spans a small range, with tick steps of at least 0.001 that uPlot's 3-decimal labels can show. The log chart
+is fixed at ``LOG_RANGE`` with its own labels (1e-3 .. 1e6 rad/s: what a converged arm asks, up to pinv's
+explosions; higher values are drawn at the top edge).
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -27,13 +28,14 @@ import viser
 
 from app.session.frame import Frame
 from app.view.scene import COLORS
-from app.view.uplot_chart import add_chart
+from app.view.uplot_chart import AUTO_AXES, ChartSlot, auto_y
 
 WINDOW_SECONDS = 10.0
 POINTS = 400
 """Samples per series sent to the browser (decimated from the history)."""
-LOG_FLOOR = 1e-6
-"""Values below this are shown at this level on the log-scale chart (log(0) is undefined)."""
+LOG_RANGE = (1e-3, 1e6)
+"""The log chart's y range, rad/s: values outside are drawn at its edges (log(0) is undefined)."""
+LOG_SPLITS = (1e-3, 1e-1, 1e1, 1e3, 1e5)
 DISPLAY_MAX = 1e12
 
 
@@ -52,14 +54,17 @@ class Chart(NamedTuple):
 def charts(frame: Frame) -> tuple[Chart, ...]:
     """The charts for the frame's task, titles with their units."""
     return (
-        Chart("error_position", "‖e_p‖ position error [m]", False, False, 1e-3),
-        Chart("error_orientation", "‖e_o‖ orientation error (sin of half the angle)", False, False, 1e-3),
-        Chart("manipulability", f"manipulability w [{frame.w_unit}]", False, False, 1e-3, "DLS w0"),
-        Chart("sigma_min", "σ_min of the task Jacobian", False, False, 1e-3, "w0 mapped to σ_min"),
+        Chart("error_position", "‖e_p‖ position error [m]", False, False, 0.01),
+        Chart("error_orientation", "‖e_o‖ orientation error (sin of half the angle)", False, False, 0.01),
+        Chart("manipulability", f"manipulability w [{frame.w_unit}]", False, False, 0.01, "DLS w0"),
+        Chart("sigma_min", "σ_min of the task Jacobian", False, False, 0.01, "w0 mapped to σ_min"),
         Chart("speed_commanded", "commanded ‖q̇‖ before the limit [rad/s] (log)", True, False, 1.0, "speed limit"),
-        Chart("residual", "‖K Θ − I‖ of the FI estimate", False, True, 1e-3),
+        Chart("residual", "‖K Θ − I‖ of the FI estimate", False, True, 0.01),
     )
 
+
+COLUMNS = ("error_position", "error_orientation", "manipulability", "sigma_min", "speed_commanded", "residual")
+"""The charts' history columns, top to bottom (those of :func:`charts`)."""
 
 CHOSEN = {
     "error": "error_position",
@@ -112,31 +117,6 @@ def tick_label(value: float) -> str:
     return f"{mantissa.rstrip('0').rstrip('.')}e{int(exp)}"
 
 
-def _nice_ceil(x: float) -> float:
-    """The smallest of 1, 2, 2.5, 5 x 10^k that is >= x."""
-    k = math.floor(math.log10(x))
-    for m in (1.0, 2.0, 2.5, 5.0, 10.0):
-        if m * 10.0**k >= x * (1 - 1e-12):
-            return m * 10.0**k
-    return 10.0 ** (k + 1)
-
-
-def linear_ticks(top: float, idle_max: float) -> tuple[tuple[float, float], tuple[float, ...], tuple[str, ...]]:
-    """(range, splits, labels) of a non-negative chart whose largest value is ``top``."""
-    hi = _nice_ceil(max(top, idle_max))
-    splits = tuple(hi * i / 4 for i in range(5))
-    return (0.0, hi), splits, tuple(tick_label(s) for s in splits)
-
-
-def log_ticks(low: float, high: float) -> tuple[tuple[float, float], tuple[float, ...], tuple[str, ...]]:
-    """(range, splits, labels) of a log chart spanning [low, high] (decades, at most 7 labels)."""
-    lo = math.floor(math.log10(max(low, LOG_FLOOR)))
-    hi = max(math.ceil(math.log10(max(high, LOG_FLOOR))), lo + 1)
-    every = max(1, math.ceil((hi - lo) / 6))
-    splits = tuple(10.0**k for k in range(lo, hi + 1, every))
-    return (10.0**lo, 10.0**hi), splits, tuple(tick_label(s) for s in splits)
-
-
 def _hex(rgb: tuple[int, int, int]) -> str:
     return "#{:02x}{:02x}{:02x}".format(*rgb)
 
@@ -150,22 +130,28 @@ class Plots:
     """
 
     def __init__(self, gui: viser.GuiApi, folder: Any) -> None:
-        self._gui = gui
-        self._folder = folder
-        self.handles: dict[str, Any] = {}
+        with folder:  # the charts' place, held before they have data (other widgets are added after them)
+            place = gui.add_markdown("", visible=False).order
+        self.slots = {column: ChartSlot(gui, folder, place + (k + 1) / 100) for k, column in enumerate(COLUMNS)}
         self._series: dict[str, tuple[str, ...]] = {}
-        self._key: tuple | None = None
-        self._ticks: dict[str, tuple] = {}
         self._specs: dict[str, tuple[tuple[dict, ...], str]] = {}
-        """column -> (series, title) of its chart, to add it again with new y ticks."""
+        """column -> (series, title) of its chart."""
+        self._key: tuple | None = None
         self._sent: tuple[int, float] | None = None
         """(rows, newest t) of the data last sent."""
 
-    def _build(self, frame: Frame, arms: tuple[tuple[str, str], ...]) -> None:
-        """(Re)create the charts for these (arm, label) series and titles; uPlot's series are fixed at creation."""
-        for handle in self.handles.values():
-            handle.remove()
-        self.handles, self._ticks, self._specs = {}, {}, {}
+    @property
+    def handles(self) -> dict[str, Any]:
+        """column -> the component its chart shows now (absent before its first data)."""
+        return {column: slot.handle for column, slot in self.slots.items() if slot.handle is not None}
+
+    def visible(self, column: str) -> bool:
+        """Whether the chart of this history column is on the page."""
+        handle = self.slots[column].handle
+        return handle is not None and bool(handle.visible)
+
+    def _series_of(self, frame: Frame, arms: tuple[tuple[str, str], ...]) -> None:
+        """The series and titles of every chart for these (arm, label) series."""
         for chart in charts(frame):
             series_arms = [(a, lab) for a, lab in arms if not chart.fi_only or lab.startswith("FI")] or [arms[0]]
             series = [{"label": "t [s]"}] + [
@@ -175,29 +161,26 @@ class Plots:
             if chart.line is not None:
                 series.append({"label": chart.line, "stroke": "#495057", "width": 1.0, "dash": [6, 4]})
             self._specs[chart.column] = (tuple(series), chart.title)
-            self.handles[chart.column] = add_chart(
-                self._gui, self._folder, None, data=tuple(np.zeros(2) for _ in series), series=tuple(series),
-                title=chart.title, y_scale={"auto": True},
-            )  # fmt: skip
             self._series[chart.column] = tuple(a for a, _ in series_arms)
         self._sent = None
 
     def update(self, frame: Frame) -> None:
         """Refresh every chart with the last ``WINDOW_SECONDS`` of the frame's history."""
         arms = tuple((name, arm.label) for name, arm in frame.arms.items())
-        key = (arms, frame.w_unit, frame.robot.version)
+        key = (arms, frame.w_unit)
         if key != self._key:
-            self._build(frame, arms)
+            self._series_of(frame, arms)
             self._key = key
         for chart in charts(frame):
-            self.handles[chart.column].visible = shown(chart, frame)
+            if not shown(chart, frame):
+                self.slots[chart.column].hide()
         history = frame.history
         rows = int(WINDOW_SECONDS / history.record_period)
         tables = {a: history.buffers[a].last(rows) for a, _ in arms}
         n = min(len(t) for t in tables.values())
         if n < 2:
             return
-        sent = (n, float(tables["main"][-1, 0]))
+        sent = (n, float(tables["main"][-1, 0]), frame.plots, frame.position_only)
         if sent == self._sent:  # paused: nothing new, send nothing
             return
         self._sent = sent
@@ -205,32 +188,19 @@ class Plots:
         tables = {a: t[-n:][::-1][::every][::-1] for a, t in tables.items()}
         x = tables["main"][:, history.column("t")]
         for chart in charts(frame):
+            if not shown(chart, frame):
+                continue
             col = history.column(chart.column)
             ys = [np.clip(tables[a][:, col], -DISPLAY_MAX, DISPLAY_MAX) for a in self._series[chart.column]]
             if chart.line is not None:
                 line = threshold(chart, frame, tables["main"], history.column)
                 ys.append(np.clip(np.zeros(len(x)) if line is None else line, -DISPLAY_MAX, DISPLAY_MAX))
             if chart.log:
-                ys = [np.maximum(y, LOG_FLOOR) for y in ys]
-            self._draw(chart, frame, (x, *ys))
-
-    def _draw(self, chart: Chart, frame: Frame, data: tuple[np.ndarray, ...]) -> None:
-        """Send a chart's data; with new y ticks, a new chart in its place (see :mod:`app.view.uplot_chart`)."""
-        values = np.concatenate(data[1:])
-        if chart.log:
-            ticks = log_ticks(float(values.min()), float(values.max()))
-        else:
-            ticks = linear_ticks(float(np.max(np.abs(values))), chart.idle_max)
-        if ticks == self._ticks.get(chart.column):
-            self.handles[chart.column].data = data
-            return
-        self._ticks[chart.column] = ticks
-        (lo, hi), splits, labels = ticks
-        y: dict[str, Any] = {"auto": False, "range": [lo, hi]}
-        if chart.log:
-            y["distr"] = 3
-        series, title = self._specs[chart.column]
-        self.handles[chart.column] = add_chart(
-            self._gui, self._folder, self.handles[chart.column], data=data, series=series, title=title, y_scale=y,
-            axes=({}, {"splits": list(splits), "values": list(labels), "size": 56}), visible=shown(chart, frame),
-        )  # fmt: skip
+                ys = [np.clip(y, *LOG_RANGE) for y in ys]
+            series, title = self._specs[chart.column]
+            if chart.log:
+                y_scale: dict[str, Any] = {"auto": False, "range": list(LOG_RANGE), "distr": 3}
+                axes = ({}, {"splits": list(LOG_SPLITS), "values": [tick_label(v) for v in LOG_SPLITS], "size": 56})
+            else:
+                y_scale, axes = auto_y(chart.idle_max), AUTO_AXES
+            self.slots[chart.column].show(data=(x, *ys), series=series, title=title, y_scale=y_scale, axes=axes)

@@ -146,3 +146,46 @@ def test_the_plots_shown_follow_the_frame(ur5):
     finally:
         demo.stop()
         server.stop()
+
+
+def _lesson_with_plots() -> tuple[str, int]:
+    return next((lesson.id, k) for lesson in LESSONS for k, step in enumerate(lesson.steps) if step.scene.plots)
+
+
+@pytest.mark.parametrize(
+    "leave",
+    [
+        ("robot switch", [cmd.SwitchRobot("planar_3r")]),
+        ("Restore defaults", [cmd.RestoreDefaults()]),
+        ("a case started and left", [cmd.LoadCase("case1"), cmd.SetTargetSource("drag")]),
+        ("Show all charts", [th.show_all_plots()]),
+    ],
+    ids=lambda leave: leave[0],
+)
+def test_a_lesson_steps_chart_choice_ends_with_its_scene_and_every_chart_comes_back(make_demo, leave):
+    demo = make_demo(robots.load("ur5"), robots=["ur5", "planar_3r"])
+    lesson_id, step = _lesson_with_plots()
+    _set_up(demo.runner, lesson_id, step)
+    demo.runner.advance(30)
+    demo.render_once()
+    frame = demo.runner.frame
+    assert frame.plots and demo.gui.gui_all_plots.visible
+    assert {c.column for c in charts(frame) if demo.gui.plots.visible(c.column)} == {CHOSEN[n] for n in frame.plots}
+    for command in leave[1]:
+        demo.runner.submit(command)
+        demo.runner.settle()
+    demo.runner.advance(30)
+    demo.render_once()
+    frame = demo.runner.frame
+    assert frame.plots == () and not demo.gui.gui_all_plots.visible
+    applicable = {c.column for c in charts(frame) if not (c.column == "error_orientation" and frame.position_only)}
+    assert {c.column for c in charts(frame) if demo.gui.plots.visible(c.column)} == applicable
+
+
+def test_the_step_set_up_again_after_its_robot_loads_chooses_its_charts_again(runner):
+    lesson_id, step = _lesson_with_plots()
+    runner.submit(cmd.SwitchRobot("panda"))
+    runner.settle()
+    frame = _set_up(runner, lesson_id, step)  # the step's robot is installed first, then its charts chosen
+    assert frame.robot.name == LESSONS[[x.id for x in LESSONS].index(lesson_id)].steps[step].scene.robot
+    assert frame.plots == LESSONS[[x.id for x in LESSONS].index(lesson_id)].steps[step].scene.plots

@@ -150,6 +150,7 @@ class Session:
         self.obstacle = ObstacleSettings.around(self.geometry.shoulder, p_ee, self.geometry.reach)
         self.recorder = Recorder(ARMS, self.chain.n_dof, self._capacity, self._record_period)
         self.case.stop()
+        self.teaching.choose_plots(())  # a lesson step's chart choice ends with its scene
         self.build_arms(q0, ee, np.zeros(3))
         self.target = TargetSource(self.arms.main.current_pose())
         self.arms.set_reference(self.target.reference)
@@ -220,6 +221,7 @@ class Session:
             joint_speed_limit=self.params.joint_speed_limit,
         )
         self.build_arms(np.asarray(setup.q0, dtype=float), setup.ee_link, setup.ee_point)
+        self.teaching.choose_plots(())
         self.case.start(setup)
         self.recorder.restart()
         self.target.play(setup.name, setup.reference)
@@ -242,6 +244,7 @@ class Session:
         if self.case.setup is None:
             return None
         name, setup = self.case.name, self.case.setup
+        self.teaching.choose_plots(())
         t, old = self.arms.main.t, self.units
         pose = self.target.pose_at(t)
         locked = self.params.joint_mask is not None and not all(self.params.joint_mask)

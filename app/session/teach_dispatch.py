@@ -88,7 +88,7 @@ def set_plots(s: Any, c: tc.SetPlots) -> None:
     for name in names:
         if name not in PLOTS:
             raise fc.InvalidParameterError("plot", name, "one of " + ", ".join(map(repr, PLOTS)))
-    s.teaching.plots = tuple(dict.fromkeys(names))
+    s.teaching.choose_plots(names)
 
 
 def start_sweep(s: Any, c: tc.StartSweep) -> None:

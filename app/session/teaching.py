@@ -31,6 +31,14 @@ class Teaching:
         self.atlas = AtlasWatch()
         """The singularity atlas."""
 
+    def choose_plots(self, names: tuple[str, ...]) -> None:
+        """Show only these charts (names of ``app.lessons.lesson.PLOTS``, checked by the caller); () shows all.
+
+        A lesson step's choice lasts while its scene does: the session shows every chart again when a robot is
+        installed, a case starts or is left, and on Restore defaults (the step's own set-up chooses again after).
+        """
+        self.plots = tuple(dict.fromkeys(names))
+
     def update(self, session, now: float) -> None:
         """After a batch of steps: the filter view's analysis and the sweep's progress, each at most 10 Hz."""
         self.filter.update(session, now)

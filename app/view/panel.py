@@ -20,6 +20,7 @@ import viser
 from app.session.dispatch import MAX_OBSTACLE_RADIUS, TIME_SCALE_RANGE
 from app.session.frame import Frame
 from app.view import handlers as h
+from app.view import teach_handlers as th
 from app.view.applicability import CONTROLS, inapplicable
 from app.view.bindings import Bindings
 from app.view.exporter import Exporter
@@ -85,6 +86,12 @@ class Panel:
         self.panel_plots = gui.add_panel()
         self.tab_plots = self.panel_plots.add_tab("Plots: last 10 s", viser.Icon.CHART_LINE)
         self.teach = TeachPanels(server, self.bindings, self.tab_plots, frame)  # above the plots
+        with self.tab_plots:  # shown while a lesson step shows only some charts
+            self.gui_all_plots = self.bindings.bind_button(
+                gui.add_button("Show all charts", icon=viser.Icon.CHART_LINE, visible=False,
+                               hint="this lesson step shows only the charts it talks about"),
+                th.show_all_plots,
+            )  # fmt: skip
         self.plots = Plots(gui, self.tab_plots)
         self.panel_plots.dock_left()
         self.panel_plots.set_width(PLOTS_WIDTH)
@@ -155,6 +162,7 @@ class Panel:
         refresh_solver(self, frame)
         self._grey_out(frame)
         self.gui_play.icon = viser.Icon.PLAYER_PAUSE if frame.playing else viser.Icon.PLAYER_PLAY
+        self.gui_all_plots.visible = bool(frame.plots)
         self.plots.update(frame)
         self.joint_limit_controls.refresh(frame)
         self.teach.refresh(frame)

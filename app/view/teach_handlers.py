@@ -27,6 +27,11 @@ def filter_view(open_: bool) -> tc.SetFilterView:
     return tc.SetFilterView(open_)
 
 
+def show_all_plots() -> tc.SetPlots:
+    """ "Show all charts": the end of a lesson step's chart choice."""
+    return tc.SetPlots(())
+
+
 def start_sweep(x_label: str, y_label: str, nx: Any, ny: Any, duration: Any) -> tc.StartSweep:
     """ "Sweep" button: the gains chosen (dropdown labels), the cells per axis, the duration (0: the default)."""
     seconds = _number(duration)

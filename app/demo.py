@@ -144,6 +144,8 @@ class Demo:
         try:
             if frame.seq != self._last_seq:
                 self._last_seq = frame.seq  # a frame that fails is not tried again
+                if self.scene.rebuilds_for(frame):  # seconds on a busy machine: say so first
+                    self.gui.show_busy(f"Showing the {frame.robot.name}")
                 self.scene.render(frame)
                 self.gui.teach.after_render(frame)  # a recording's clock
             if panel:

@@ -193,7 +193,8 @@ def start(args: argparse.Namespace, *, guarded: bool = True) -> tuple[Any, Any]:
 
     source = model_source(args)
     try:
-        model = robots.load(source[0], ee_link=source[1])
+        bundled = source[0] in robots.available()  # shared: a switch back to it finds the same model
+        model = (robots.shared if bundled else robots.load)(source[0], ee_link=source[1])
     except FiError as exc:
         raise DemoError(str(exc)) from None
     except (OSError, ValueError) as exc:  # e.g. an unreadable or malformed file

@@ -228,6 +228,7 @@ class Chain:
         self._prismatic = 1.0 - revolute
         self._has_prismatic = bool(np.any(self._prismatic))
         self._build_basis(O_all, revolute)
+        self._freeze()
 
     def _build_basis(self, O_all: np.ndarray, revolute: np.ndarray) -> None:
         """The single-robot forward kinematics' constants, from the joint frames at q = 0 (n, 4, 4)."""
@@ -250,6 +251,13 @@ class Chain:
         # [q, q + pi/2, pi/2] = q @ _select + _shift, whose sine is [sin q, cos q, 1] (revolute chains).
         self._select = np.hstack((np.eye(n), np.eye(n), np.zeros((n, 1))))
         self._shift = np.concatenate((np.zeros(n), np.full(n + 1, np.pi / 2)))
+
+    def _freeze(self) -> None:
+        """Make every array of the chain read-only: one chain may serve many simulations (and an app's
+        sessions); a write into one of them would change them all, so it raises instead."""
+        for value in vars(self).values():
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
 
     # ------------------------------------------------------------------ lookup
     def link_index(self, link: str | int) -> int:

@@ -7,8 +7,9 @@
 >>> model.fk(model.q_default).shape, model.jacobian(model.q_default).shape
 ((4, 4), (6, 6))
 
-The chain is built once at load time and never touches yourdfpy; ``model.new_urdf()`` gives a fresh
-yourdfpy object (meshes loaded) for display.
+``robots.shared("ur5")`` returns one model per bundled robot for the whole process (a model and its chain are
+read-only), for apps that switch between robots. The chain is built once at load time and never touches
+yourdfpy; ``model.new_urdf()`` gives a fresh yourdfpy object (meshes loaded) for display.
 """
 
 from robots.exceptions import (
@@ -27,6 +28,7 @@ from robots.exceptions import (
 )
 from robots.registry import BUNDLED, MODELS_DIR, available, load
 from robots.robot_model import RobotModel
+from robots.shared import shared
 from robots.urdf_checks import MAX_CHAIN_JOINTS, MAX_JOINTS, MAX_MESH_BYTES, MAX_URDF_BYTES
 from robots.urdf_loader import SUPPORTED_JOINT_TYPES
 
@@ -53,4 +55,5 @@ __all__ = [
     "UrdfValueError",
     "available",
     "load",
+    "shared",
 ]

@@ -25,6 +25,7 @@ TABLE = {
     "peers": "Agreement with fi-demo's ee pose and Jacobian",
     "sweep_budget": "median",
     "sweep_rtf": "median RTF without a sweep",
+    "ui_latency": "| CSV export |",
     "urdf_load_budget": "cycle below the root",
 }
 """A line of each script's table (the last part it prints, where it has several)."""

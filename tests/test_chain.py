@@ -171,3 +171,16 @@ def test_chain_validation():
         chain.check_q([0.0, 1.0])
     with pytest.raises(fc.InvalidParameterError, match=r"invalid q=.*finite values"):
         chain.check_q([np.nan])
+
+
+def test_a_chains_arrays_are_read_only_so_one_chain_can_serve_many_users(mixed_chain):
+    # One chain serves every simulation of a session (and the app shares a robot between sessions): a write
+    # into one of its arrays would change all of them, so it raises instead.
+    chain, _, _ = mixed_chain
+    arrays = {name: v for name, v in vars(chain).items() if isinstance(v, np.ndarray)}
+    assert {"lower", "upper", "_O_T", "_basis1"} <= set(arrays)
+    for array in arrays.values():
+        with pytest.raises(ValueError, match="read-only"):
+            array.flat[0] = 0.0
+    scaled = chain.scaled(0.01)
+    assert not scaled.lower.flags.writeable and not scaled._O_T.flags.writeable

@@ -91,7 +91,7 @@ def start_case(
     """
     case_kw, param_kw = _split_overrides(name, overrides, ("duration", "dt", *case_keys))
     scale = METRES_PER_UNIT[paper_units] / METRES_PER_UNIT[units]
-    model = robots.load(robot)
+    model = robots.shared(robot)  # read-only, shared with the live demo's robot (no second parse)
     to_units = 1.0 / METRES_PER_UNIT[units]
     chain = model.chain if to_units == 1.0 else model.chain.scaled(to_units)
     gains = _convert_params({**defaults, **param_kw}, scale, position_rows)

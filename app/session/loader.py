@@ -21,6 +21,19 @@ from fi_core import FiError
 logger = logging.getLogger(__name__)
 
 
+def load_robot(source: str, ee_link: str | None) -> Any:
+    """The session's default robot loader (run on the loader's thread): a bundled robot once per process.
+
+    Switching back to a bundled robot (a lesson step after a case, Restore defaults) then gives the same
+    model (``robots.shared``: read-only), whose meshes the view keeps or has cached; a URDF file is read again.
+    """
+    import robots
+
+    if source in robots.available():
+        return robots.shared(source, ee_link=ee_link)
+    return robots.load(source, ee_link=ee_link)
+
+
 @dataclass(frozen=True)
 class Loaded:
     """A finished job, delivered to the session (not a command a view can send)."""

@@ -58,7 +58,8 @@ class Runner:
         dt: Simulation step, s.
         params: Initial parameters of the main arm.
         ghosts: Ghost methods enabled at start.
-        load_model: ``(source, ee_link) -> model`` (default ``robots.load``).
+        load_model: ``(source, ee_link) -> model`` (default ``robots.shared`` for a bundled robot, else
+            ``robots.load``).
         history_seconds: Seconds of history kept for the CSV export.
         record_every: One history row every this many steps (10 -> 100 Hz at dt = 1 ms).
         batch_period: Wall-clock seconds between wake-ups of the thread.

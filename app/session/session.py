@@ -27,6 +27,7 @@ from app.session import case_player
 from app.session.arms import ARMS, GHOST_METHODS, ArmSet, ArmStepError
 from app.session.case_player import CasePlayer
 from app.session.joint_limits import JointLimitSettings
+from app.session.loader import load_robot
 from app.session.obstacle import ObstacleSettings
 from app.session.recorder import Recorder
 from app.session.target_source import TargetSource
@@ -52,7 +53,8 @@ class Session:
         robot_choices: The robots the Robot dropdown may switch to (label -> source); the first whose source
             is ``model_source`` is the current one.
         model_source: ``(name or path, ee_link)`` the model was loaded from.
-        load_model: ``(source, ee_link) -> model`` (default ``robots.load``), run by ``request_load``.
+        load_model: ``(source, ee_link) -> model`` (default ``robots.shared`` for a bundled robot, else
+            ``robots.load``), run by ``request_load``.
         request_load: ``(what, job) -> request number``: runs ``job`` off the simulation thread and
             delivers its result as an ``app.session.loader.Loaded`` (the runner wires its loader here).
         history_seconds: Seconds of history kept.
@@ -169,11 +171,7 @@ class Session:
 
     def load_model(self, source: str, ee_link: str | None) -> Any:
         """Load a robot (called on the loader's thread)."""
-        if self._load_model is None:
-            import robots
-
-            return robots.load(source, ee_link=ee_link)
-        return self._load_model(source, ee_link)
+        return (self._load_model or load_robot)(source, ee_link)
 
     def presets(self) -> dict[str, np.ndarray]:
         return {"home": np.asarray(self.model.q_default, dtype=float), **dict(self.model.presets)}

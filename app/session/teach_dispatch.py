@@ -143,8 +143,15 @@ def select_lesson(s: Any, c: tc.SelectLesson) -> None:
 
 def set_up_lesson_step(s: Any, _: tc.SetUpLessonStep) -> None:
     cursor = s.teaching.lessons
+    title = cursor.frame.title
     lesson_player.set_up(s, cursor.scene, _apply_or_raise)
-    s.notice = f"lesson: {cursor.frame.title}" + (" (loading...)" if s.pending else "")
+    s.notice = f"lesson: {title}" + (" (loading...)" if s.pending else "")
+    if s.pending:  # once its robot or case is installed, the status line says the step is set up
+
+        def done() -> None:
+            s.notice = f"lesson: {title}"
+
+        lesson_player.after_load(s, done)
 
 
 def _apply_or_raise(s: Any, command: Any) -> None:

@@ -43,6 +43,8 @@ class Exporter:
     def __init__(self, server: Any, latest: Callable[[], Frame]) -> None:
         self.server = server
         self.latest = latest
+        self.button: Any = None
+        """The Download CSV button: it says "Preparing the CSV…" while an export is built (set by the panel)."""
         self.sent = 0
         self.dropped = 0
         """Clicks dropped because that client's previous export, or ``MAX_CONCURRENT_EXPORTS`` of any, were in
@@ -58,6 +60,7 @@ class Exporter:
                 self.dropped += 1
                 return
             self._busy.add(key)
+            self._show_busy(True)
         try:
             frame = self.latest()
             target = client if client is not None else self.server
@@ -66,3 +69,10 @@ class Exporter:
         finally:
             with self._lock:
                 self._busy.discard(key)
+                self._show_busy(bool(self._busy))
+
+    def _show_busy(self, busy: bool) -> None:
+        """The button's label and state (under the lock: the last export to finish restores them)."""
+        if self.button is not None:
+            self.button.label = "Preparing the CSV…" if busy else "Download CSV"
+            self.button.disabled = busy

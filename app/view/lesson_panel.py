@@ -68,6 +68,11 @@ class LessonPanel:
         if text != self._text:
             self.gui_text.content = text
             self._text = text
+        busy = frame.loading is not None  # a step's robot or case is loading: the button says so
+        label = "Setting up… (loading)" if busy else "Set up this step"
+        if self.gui_set_up.label != label:
+            self.gui_set_up.label = label
+            self.gui_set_up.disabled = busy
         lesson = frame.lesson
         if lesson is not None:
             for handle, disabled in (

@@ -29,7 +29,7 @@ from app.view.log_control import LogControl
 from app.view.plots import Plots
 from app.view.scene import Scene
 from app.view.solver_folder import GAMMA_EXPONENT_RANGE, W0_EXPONENT_RANGE, refresh_solver, solver_folder
-from app.view.status import rate_text, status_text
+from app.view.status import busy_line, rate_text, status_text
 from app.view.teach_panel import TeachPanels
 
 __all__ = ["ALPHA_EXPONENT_RANGE", "GAMMA_EXPONENT_RANGE", "W0_EXPONENT_RANGE", "Panel"]
@@ -106,6 +106,7 @@ class Panel:
             )
             self.gui_export = gui.add_button("Download CSV", icon=viser.Icon.DOWNLOAD)
             self.gui_export.on_click(self.exporter.on_click)
+            self.exporter.button = self.gui_export
         self._hints = {name: getattr(self, f"gui_{name}").hint for name in CONTROLS}
         self.refresh(frame)
 
@@ -137,6 +138,13 @@ class Panel:
             self.gui_preset.options = robot.presets
             self.gui_preset.value = next((p for p in robot.presets if "singular" in p), robot.presets[0])
             self._robot = robot
+
+    def show_busy(self, what: str) -> None:
+        """Put a busy line on the status line now (before slow work on the render thread, e.g. new meshes);
+        the next :meth:`refresh` replaces it."""
+        text = busy_line(what) + "  \n" + self._texts.get("gui_status", "")
+        self.gui_status.content = text
+        self._texts["gui_status"] = text
 
     def refresh(self, frame: Frame) -> None:
         """Show a frame in the panel (a few times per second)."""

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import threading
 import weakref
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import viser
@@ -66,26 +66,50 @@ def mesh_placements(model: Any, urdf: Any) -> list[tuple[int, str, np.ndarray, A
     return out
 
 
-_PLACEMENTS: dict[int, tuple[weakref.ref, tuple]] = {}
-_PLACEMENTS_LOCK = threading.Lock()
+class ModelMeshes(NamedTuple):
+    """A robot's display meshes, in the frames the view poses (see :func:`model_meshes`)."""
+
+    placements: tuple[tuple[int, str, np.ndarray, Any], ...]
+    """:func:`mesh_placements`: (group, geometry name, T_group_geom, mesh in the URDF's frame)."""
+    meshes: dict[int, list[Any]]
+    """group -> its trimesh meshes in the group's frame (the true colours)."""
+    merged: dict[int, tuple[np.ndarray, np.ndarray]]
+    """group -> (vertices (V, 3), faces (F, 3)) of its meshes merged (a ghost's one colour)."""
 
 
-def model_placements(model: Any) -> tuple[tuple[int, str, np.ndarray, Any], ...]:
-    """:func:`mesh_placements` of ``model.new_urdf()``, loaded once per model object.
+_GROUPS: dict[int, tuple[weakref.ref, ModelMeshes]] = {}
+_GROUPS_LOCK = threading.Lock()
 
-    The main arm and its ghosts show the same robot: loading its meshes once instead of once per view takes
-    a robot switch from four mesh loads to one. The meshes are shared read-only (a view transforms copies).
+
+def model_meshes(model: Any) -> ModelMeshes:
+    """The robot's meshes per joint group, loaded once per model object (from ``model.new_urdf()``).
+
+    The main arm and its ghosts show the same robot, and a switch back to a robot shown before finds it here:
+    its URDF and meshes are not read again (bundled models are shared and immutable, ``robots.shared``). The
+    meshes are shared read-only.
     """
     key = id(model)
-    with _PLACEMENTS_LOCK:
-        hit = _PLACEMENTS.get(key)
+    with _GROUPS_LOCK:
+        hit = _GROUPS.get(key)
     if hit is not None and hit[0]() is model:
         return hit[1]
     placements = tuple(mesh_placements(model, model.new_urdf()))  # never the simulation's urdf
-    with _PLACEMENTS_LOCK:
+    meshes: dict[int, list[Any]] = {}
+    for group, _name, T_group_geom, mesh in placements:
+        m = mesh.copy()  # the URDF's mesh stays in its own frame
+        m.apply_transform(T_group_geom)
+        meshes.setdefault(group, []).append(m)
+    merged = {}
+    for group, ms in meshes.items():  # numpy, not trimesh.util.concatenate: it packs textures (0.3 s a robot)
+        offsets = np.cumsum([0] + [len(m.vertices) for m in ms[:-1]])
+        vertices = np.vstack([np.asarray(m.vertices, dtype=np.float32) for m in ms])
+        faces = np.vstack([np.asarray(m.faces, dtype=np.uint32) + o for m, o in zip(ms, offsets, strict=True)])
+        merged[group] = (vertices, faces)
+    result = ModelMeshes(placements, meshes, merged)
+    with _GROUPS_LOCK:
         # Forgotten with the model (an id is reused only after its object is gone).
-        _PLACEMENTS[key] = (weakref.ref(model, lambda _ref, k=key: _PLACEMENTS.pop(k, None)), placements)
-    return placements
+        _GROUPS[key] = (weakref.ref(model, lambda _ref, k=key: _GROUPS.pop(k, None)), result)
+    return result
 
 
 class RobotView:
@@ -99,15 +123,10 @@ class RobotView:
     """
 
     def __init__(self, server: viser.ViserServer, model: Any, root: str, color: tuple | None) -> None:
-        import trimesh
-
-        self.placements = model_placements(model)
+        loaded = model_meshes(model)
+        self.placements = loaded.placements
+        groups, merged = loaded.meshes, loaded.merged
         chain = model.chain
-        groups: dict[int, list[Any]] = {}
-        for group, _name, T_group_geom, mesh in self.placements:
-            m = mesh.copy()  # the shared mesh stays in the URDF's frame
-            m.apply_transform(T_group_geom)
-            groups.setdefault(group, []).append(m)
         self.root = server.scene.add_frame(root, show_axes=False)
         self.frames = [server.scene.add_frame(f"{root}/g{k}", show_axes=False) for k in range(chain.n_dof + 1)]
         self.meshes: list[Any] = []
@@ -116,12 +135,12 @@ class RobotView:
                 for i, m in enumerate(ms):
                     self.meshes.append(server.scene.add_mesh_trimesh(f"{root}/g{k}/m{i}", m))
             else:
-                merged = trimesh.util.concatenate(ms)
+                vertices, faces = merged[k]
                 self.meshes.append(
                     server.scene.add_mesh_simple(
                         f"{root}/g{k}/merged",
-                        merged.vertices,
-                        merged.faces,
+                        vertices,
+                        faces,
                         color=color,
                         opacity=GHOST_OPACITY,
                         cast_shadow=False,

@@ -178,6 +178,10 @@ class Scene:
         self._obstacle_ticket = self.submit(handlers.obstacle_moved(event.target.position, event.target.wxyz))
 
     # ------------------------------------------------------------------ rendering
+    def rebuilds_for(self, frame: Frame) -> bool:
+        """Whether showing ``frame`` sends a robot's meshes (another robot than the one shown): slow."""
+        return self._robot is None or frame.robot.model is not self._robot.model
+
     def render(self, frame: Frame) -> bool:
         """Show a frame; returns False (and sends nothing) if it holds a non-finite number."""
         arrays = [arm.q for arm in frame.arms.values()]
@@ -185,8 +189,10 @@ class Scene:
         if not finite(*arrays):
             logger.error("frame %d holds a non-finite value: not rendered", frame.seq)
             return False
-        if frame.robot is not self._robot:  # another robot (or another runner's): rebuild
+        if self.rebuilds_for(frame):  # another robot (or another runner's): rebuild
             self.build(frame)
+        elif frame.robot is not self._robot:
+            self._robot = frame.robot  # the same robot installed again (Restore defaults): its meshes stay
         trails = self._trail_points(frame) if self.show_trails else None
         with self.server.atomic():
             for name, view in self.robots.items():

@@ -4,14 +4,33 @@ from __future__ import annotations
 
 from app.session.frame import Frame
 
+BUSY = "⏳"
+"""Starts the status line while something slow is under way (a robot or case loading, meshes being sent)."""
+
+
+def busy_line(what: str) -> str:
+    """The status line's first line while ``what`` is under way."""
+    return f"{BUSY} **{what}…** the arms keep running meanwhile"
+
+
+def loading_text(frame: Frame) -> str | None:
+    """What is loading, for the busy line ("Loading the robot 'panda'"), or None."""
+    if frame.loading is None:
+        return None
+    kind, name = frame.loading
+    return f"Loading the {kind} {name!r}"
+
 
 def status_text(frame: Frame) -> str:
-    """The status line: method, robot, time and RTF; then the near-singular warning, the error, a notice."""
+    """The status line: a busy line while loading; method, robot, time and RTF; then the near-singular
+    warning, the error, a notice."""
     main = frame.arms["main"]
     state = f"RTF {frame.rtf:.2f}" if frame.playing else "paused"
     if frame.playing and frame.resting:
         state = "at rest (nothing moves: the simulation waits for a change)"
-    lines = [f"**{main.label}** on {frame.robot.name} · t = {frame.t:.2f} s · {state}"]
+    loading = loading_text(frame)
+    lines = [] if loading is None else [busy_line(loading)]
+    lines.append(f"**{main.label}** on {frame.robot.name} · t = {frame.t:.2f} s · {state}")
     if frame.case is not None:
         lines.append(f"Playing the paper's {frame.case}" + (" (simulated in cm)." if frame.units == "cm" else "."))
     if frame.error is not None:

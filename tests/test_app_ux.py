@@ -473,3 +473,16 @@ def test_the_demo_idles_until_a_browser_connects_and_after_it_leaves(demo):
     assert wait_for(lambda: not demo.watched)
     demo.runner.process_pending()
     assert demo.runner.session.idle
+
+
+def test_the_status_line_keeps_every_ghost_on_one_line_and_the_speed_limit_box_shows_two_decimals(make_demo, ur5):
+    # At 1280 x 800 the floating status panel has room for about 7 lines: one line per ghost pushed the
+    # notice out of view. And 2 pi read "6.28318" in a box cut at 5 digits.
+    demo = make_demo(ur5)
+    demo.runner.submit(cmd.ApplyPreset("shoulder singular"))
+    demo.runner.advance(50)
+    demo.render_once()
+    text = demo.gui.gui_status.content
+    ghost_lines = [line for line in text.split("  \n") if "ghost" in line]
+    assert len(ghost_lines) == 1 and "DLS " in ghost_lines[0] and "pinv " in ghost_lines[0], text
+    assert demo.gui.gui_speed_limit.value == round(2 * np.pi, 2)

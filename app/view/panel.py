@@ -38,7 +38,7 @@ ALPHA_EXPONENT_RANGE = (-2.0, 4.0)
 LAMBDA_RANGE = (0.5, 200.0)
 PLOTS_WIDTH = 360
 """Width of the plots panel docked on the left, px."""
-STATUS_SIZE = (500, 150)
+STATUS_SIZE = (515, 205)
 """Width and height of the status panel floating at the bottom left of the 3D view, px."""
 INTRO = (
     "**fi-demo: Filtered Inverse kinematics.** Drag the **yellow ball** (the target, at the centre of the "
@@ -223,6 +223,12 @@ def _source_shown(frame: Frame) -> str | None:
     return next((label for label, n in frame.target_sources if n == name), None)
 
 
+def _speed_limit_shown(frame: Frame) -> float | None:
+    """The joint speed limit as its box shows it: 2 decimals (2π read "6.28318" in a box cut at 5 digits)."""
+    limit = frame.params.joint_speed_limit
+    return None if limit is None else round(float(limit), 2)
+
+
 def _task_folder(p: Panel, frame: Frame) -> None:
     gui, bind = p.server.gui, p.bindings
     prm = frame.params
@@ -240,12 +246,18 @@ def _task_folder(p: Panel, frame: Frame) -> None:
             h.task,
             lambda f: h.label_of(h.TASK_CHOICES, f.params.task),
         )
+        # Marks away from the low end: the default (5) sits next to it and the handle covered the "0.5" label.
+        marks = ((50.0, "50"), (100.0, "100"), (LAMBDA_RANGE[1], f"{LAMBDA_RANGE[1]:g}"))
         p.gui_lambda_p = bind.bind(
-            gui.add_slider("Λp [1/s]", *LAMBDA_RANGE, 0.5, float(prm.lambda_p)), h.lambda_p, lambda f: f.params.lambda_p
-        )
+            gui.add_slider("Λp [1/s]", *LAMBDA_RANGE, 0.5, float(prm.lambda_p), marks=marks,
+                           hint=f"position gain Λp, {LAMBDA_RANGE[0]:g} .. {LAMBDA_RANGE[1]:g} 1/s"),
+            h.lambda_p, lambda f: f.params.lambda_p,
+        )  # fmt: skip
         p.gui_lambda_o = bind.bind(
-            gui.add_slider("Λo [1/s]", *LAMBDA_RANGE, 0.5, float(prm.lambda_o)), h.lambda_o, lambda f: f.params.lambda_o
-        )
+            gui.add_slider("Λo [1/s]", *LAMBDA_RANGE, 0.5, float(prm.lambda_o), marks=marks,
+                           hint=f"orientation gain Λo, {LAMBDA_RANGE[0]:g} .. {LAMBDA_RANGE[1]:g} 1/s"),
+            h.lambda_o, lambda f: f.params.lambda_o,
+        )  # fmt: skip
 
 
 def _obstacle_folder(p: Panel, frame: Frame) -> None:
@@ -292,11 +304,11 @@ def _simulation_folder(p: Panel, frame: Frame) -> None:
             lambda f: f.time_scale,
         )  # fmt: skip
         p.gui_speed_limit = gui.add_slider(
-            "Joint speed limit [rad/s]", 0.5, 50.0, 0.5, float(frame.params.joint_speed_limit or 2 * math.pi),
+            "Joint speed limit [rad/s]", 0.5, 50.0, 0.5, _speed_limit_shown(frame) or round(2 * math.pi, 2),
             hint="every displayed arm is slowed down uniformly above this (pinv would fly off otherwise); "
             "the plots show the commanded speed before the limit",
         )  # fmt: skip
-        bind.bind(p.gui_speed_limit, h.speed_limit, lambda f: f.params.joint_speed_limit)
+        bind.bind(p.gui_speed_limit, h.speed_limit, _speed_limit_shown)
         p.gui_ellipsoid = gui.add_checkbox("Manipulability ellipsoid", p.scene.show_ellipsoid)
         p.gui_ellipsoid.on_update(p.on_ellipsoid)
         p.gui_trails = gui.add_checkbox("Trails", p.scene.show_trails)

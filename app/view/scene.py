@@ -126,7 +126,11 @@ class Scene:
             "/target", scale=2.5 * s, line_width=3.0, depth_test=False, opacity=0.9
         )
         self.target.on_update(self.on_target_gizmo)
-        scene.add_icosphere("/target/ball", radius=s / 5, color=COLORS["target"], subdivisions=2)
+        # The target sits on the end effector: a ball of s / 5 hid inside the tool flange (8 yellow pixels at the
+        # UR5's home pose); a larger, flat-shaded one shows around it.
+        scene.add_icosphere("/target/ball", radius=s / 3, color=COLORS["target"], subdivisions=2, material="toon3",
+                            cast_shadow=False)  # fmt: skip
+
         self.obstacle = scene.add_transform_controls(
             "/obstacle", scale=2.1 * s, line_width=2.5, depth_test=False, opacity=0.8, visible=False
         )

@@ -27,7 +27,7 @@ def status_text(frame: Frame) -> str:
     main = frame.arms["main"]
     state = f"RTF {frame.rtf:.2f}" if frame.playing else "paused"
     if frame.playing and frame.resting:
-        state = "at rest (nothing moves: the simulation waits for a change)"
+        state = "at rest (waits for a change)"
     loading = loading_text(frame)
     lines = [] if loading is None else [busy_line(loading)]
     lines.append(f"**{main.label}** on {frame.robot.name} · t = {frame.t:.2f} s · {state}")
@@ -50,13 +50,13 @@ def status_text(frame: Frame) -> str:
         if clipped:
             text += f" (limited to {limit:.3g} per joint)"
         lines.append(text)
-    for ghost in frame.ghosts:
-        d = frame.arms[ghost].diagnostics
-        if d is not None:
-            lines.append(
-                f"{frame.arms[ghost].label} ghost: ‖e_p‖ = {d.error_position:.3g} m · "
-                f"commanded ‖q̇‖ = {d.speed_commanded:.3g} rad/s"
-            )
+    ghosts = [
+        f"{frame.arms[g].label} {d.error_position:.3g} m, {d.speed_commanded:.3g} rad/s"
+        for g in frame.ghosts
+        if (d := frame.arms[g].diagnostics) is not None
+    ]
+    if ghosts:  # one line for all of them: the panel's last line stays in view at 1280 x 800
+        lines.append("ghosts (‖e_p‖, commanded ‖q̇‖): " + " · ".join(ghosts))
     if frame.notice is not None:
         lines.append(f"_{frame.notice}_")
     return "  \n".join(lines)

@@ -65,8 +65,10 @@ def test_a_flood_of_robot_switches_from_one_client_is_rate_limited(demo):
     choices = [c for c in demo.gui.gui_robot.options if c != demo.gui.gui_robot.value]
     for i in range(20):
         client.send(_update(demo.gui.gui_robot, choices[i % len(choices)]))
-    client.send(_update(demo.gui.gui_lambda_p, 11.0))
-    wait_until(lambda: _lambda_p_applied(demo, 11.0), what="barrier applied")
+    # A barrier the switches' installs keep (a new robot starts from the default gains, so a Λp barrier
+    # could be undone by a switch that finished loading after it).
+    client.send(_update(demo.gui.gui_speed_limit, 11.0))
+    wait_until(lambda: demo.runner.frame.params.joint_speed_limit == 11.0, what="barrier applied")
     assert sum(demo.guard.dropped.values()) >= 20 - 3, demo.guard.dropped  # the burst passes, the rest not
     client.close()
 

@@ -83,8 +83,10 @@ def test_a_walk_through_lessons_robots_and_cases_logs_no_error_and_keeps_every_c
             # At 1280 x 800 the status panel shows its last line with a warning, both ghosts and a notice.
             demo.runner.submit(cmd.ApplyPreset("shoulder singular"))
             demo.runner.submit(cmd.UpdateParams.of(gamma=-1.0))  # rejected: the notice is the last line
-            assert wait_for(lambda: "rejected" in demo.gui.gui_status.content, 120), demo.gui.gui_status.content
-            assert "Warning" in demo.gui.gui_status.content and "ghosts (" in demo.gui.gui_status.content
+            # Polled as a whole: the first frames after the switch have no diagnostics (nor warning) yet.
+            lines = ("rejected", "Warning", "ghosts (")
+            status = demo.gui.gui_status
+            assert wait_for(lambda: all(t in status.content for t in lines), 120), status.content
             assert wait_for(lambda: page.evaluate(LAST_LINE_SEEN, "rejected:"), 120, every=0.2)
             page.screenshot(path=tmp_path / "status_last_line.png", timeout=ACTION_TIMEOUT_MS)
         finally:

@@ -93,9 +93,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenario",
         default=None,
         metavar="NAME",
-        help="start with this target instead of dragging: "
+        help="start with this target: 'drag', "
         + ", ".join(repr(t) for t in trajectories.TRAJECTORIES)
-        + " or one of the paper's cases (case1 .. case4)",
+        + " or one of the paper's cases (case1 .. case4); without it the first screen plays the line through "
+        "a singularity under a caption until you touch anything",
     )
     cluster = parser.add_mutually_exclusive_group()
     for flag, kind, metavar, where in (
@@ -212,6 +213,11 @@ def start(args: argparse.Namespace, *, guarded: bool = True) -> tuple[Any, Any]:
         if args.scenario is not None:
             raise DemoError("--scenario and --scenario-file exclude each other (a scenario file sets its own target)")
         load_scenario_file(runner, args.scenario_file)
+    if args.scenario is None and getattr(args, "scenario_file", None) is None:
+        from app.session.teach_commands import StartIntro
+
+        runner.submit(StartIntro())  # the first screen plays the line through a singularity (issue 22, item 4)
+        runner.process_pending()
     check_listen(args.host, args.port)
     server, guard = open_server(args.host, args.port, tuple(args.allowed_origins or ()), guarded=guarded)
     choices: dict[str, tuple[str, str | None]] = {name: (name, None) for name in robots.available()}

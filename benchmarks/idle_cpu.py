@@ -107,7 +107,9 @@ def main() -> int:
         counts = [int(c) for c in args.clients.split(",")]
     except ValueError:
         raise BenchmarkError(f"--clients {args.clients!r}: expected a comma list of counts, e.g. 0,1") from None
-    server = Child([sys.executable, "-m", "app.cli", "--port", "0", "--robot", args.robot], "the demo server")
+    server = Child(
+        [sys.executable, "-m", "app.cli", "--port", "0", "--robot", args.robot, "--scenario", "drag"], "the demo server"
+    )
     rows = []
     try:
         port = int(server.wait_for(r"open http://127\.0\.0\.1:(\d+)", timeout=180).group(1))

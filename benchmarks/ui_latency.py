@@ -103,7 +103,7 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true", help="one repeat (a smoke run)")
     args = parser.parse_args()
     repeats = 1 if args.quick else args.repeats
-    server = Child([sys.executable, "-m", "app.cli", "--port", "0"], "the demo server")
+    server = Child([sys.executable, "-m", "app.cli", "--port", "0", "--scenario", "drag"], "the demo server")
     try:
         port = int(server.wait_for(r"open http://127\.0\.0\.1:(\d+)", timeout=180).group(1))
         times = measure(Page(port), repeats, server)

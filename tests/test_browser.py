@@ -64,7 +64,7 @@ def image(png: bytes) -> np.ndarray:
 
 @pytest.fixture
 def running_demo():
-    args = server.build_parser().parse_args(["--port", "0"])
+    args = server.build_parser().parse_args(["--port", "0", "--scenario", "drag"])
     srv, demo = server.start(args)
     yield f"http://127.0.0.1:{srv.get_port()}", demo
     demo.stop()

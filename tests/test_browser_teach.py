@@ -16,7 +16,7 @@ pytestmark = pytest.mark.browser
 
 @pytest.fixture
 def running_demo(start_demo):
-    return start_demo("--ghosts", "none")
+    return start_demo("--ghosts", "none", "--scenario", "drag")
 
 
 def test_the_filter_view_and_a_small_gain_map_in_the_page(running_demo, tmp_path):

@@ -31,7 +31,7 @@ TIMEOUT = 180_000
 
 @pytest.fixture
 def running_demo(start_demo):
-    return start_demo("--ghosts", "pinv")
+    return start_demo("--ghosts", "pinv", "--scenario", "drag")
 
 
 def _pixels(png: bytes) -> np.ndarray:

@@ -253,7 +253,8 @@ def test_a_frozen_singular_K_never_grows_theta_and_keeps_what_it_cannot_see(law,
         theta, batch = limit.copy(), np.stack([limit, start])
         for _ in range(200):
             theta = integrate_scalar_single(theta, K, c / DT, DT, law, "exact")
-            assert np.linalg.norm(theta) <= np.linalg.norm(limit) * (1 + 1e-9), (y, law)
+            # within rounding over 200 steps (1e-9 of it seen on some CPUs); the bug grew it by 1e8
+            assert np.linalg.norm(theta) <= np.linalg.norm(limit) * (1 + 1e-8), (y, law)
         np.testing.assert_allclose(theta, limit, rtol=0, atol=1e-7 * np.abs(limit).max(), err_msg=f"y={y:g}")
         distance = np.linalg.norm(batch[1] - limit)
         for _ in range(20):

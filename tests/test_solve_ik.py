@@ -177,9 +177,11 @@ def test_success_exactly_when_both_tolerances_hold(ur5, tol):
         T_q = ur5.fk(result.q)
         position = np.linalg.norm(T[:3, 3] - T_q[:3, 3])
         R = T[:3, :3] @ T_q[:3, :3].T
-        angle = math.acos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))
+        # atan2 of the skew and symmetric parts: acos of the trace alone rounds small angles to ~1e-8 rad
+        sine = 0.5 * np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+        angle = math.atan2(sine, (np.trace(R) - 1.0) / 2.0)
         assert result.position_error == pytest.approx(position, abs=1e-12)
-        assert result.orientation_error == pytest.approx(angle, abs=1e-7)
+        assert result.orientation_error == pytest.approx(angle, abs=1e-12)
         assert result.success == (position <= tol_p and angle <= tol_o)
         assert (result.reason == CONVERGED) == result.success
 

@@ -94,7 +94,7 @@ def _cmdline(p: psutil.Process) -> list[str]:
 
 
 def test_a_sweep_is_cancelled_when_every_browser_has_left(start_demo):
-    url, demo = start_demo("--ghosts", "none")
+    url, demo = start_demo("--ghosts", "none", "--scenario", "drag")
     port = int(url.rsplit(":", 1)[1])
     client = WsClient(port, url).handshake()
     panel = demo.gui.teach.sweep
@@ -110,7 +110,7 @@ def test_a_sweep_is_cancelled_when_every_browser_has_left(start_demo):
 
 @pytest.mark.parametrize("count", [2.5, 1.0000001])
 def test_a_fractional_cell_count_from_a_browser_is_refused(start_demo, count):
-    url, demo = start_demo("--ghosts", "none")
+    url, demo = start_demo("--ghosts", "none", "--scenario", "drag")
     port = int(url.rsplit(":", 1)[1])
     client = WsClient(port, url).handshake()
     panel = demo.gui.teach.sweep

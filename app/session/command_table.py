@@ -12,7 +12,9 @@ from collections.abc import Callable
 from typing import Any
 
 import fi_core as fc
+from app.session import commands as cmd
 from app.session import dispatch, teach_dispatch
+from app.session import teach_commands as tc
 from app.session.session import Session
 
 logger = logging.getLogger(__name__)
@@ -20,11 +22,17 @@ logger = logging.getLogger(__name__)
 HANDLERS: dict[type, Callable[[Session, Any], None]] = {**dispatch.HANDLERS, **teach_dispatch.HANDLERS}
 """Command type -> what it does."""
 
+NOT_THE_USER = (tc.StartIntro, cmd.SetIdle, dispatch.Loaded)
+"""Commands the server itself sends (start-up, a browser connecting or leaving, a load finished): they do not
+end the first screen's caption, every other command does."""
+
 
 def apply(session: Session, command: Any) -> None:
     """Apply one command; a rejected one only sets the notice (nothing else changes)."""
     session.recorder.force()  # the next step shows the effect at once (status line, plots)
     session.rest(False)  # whatever it changes, the simulation runs again (the runner rests it when still)
+    if not isinstance(command, NOT_THE_USER):
+        session.teaching.end_intro()
     handler = HANDLERS.get(type(command))
     if handler is None:
         session.notice = f"unknown command {command!r}"

@@ -91,6 +91,7 @@ def set_target_source(s: Session, c: cmd.SetTargetSource) -> None:
         s.target.place(pose)
     else:
         s.target.follow(c.name, s.geometry, pose, t)
+        s.reframe()  # the whole path in view
     s.set_reference()
 
 
@@ -178,6 +179,14 @@ def set_joint_limits(s: Session, c: cmd.SetJointLimits) -> None:
 
 
 # ---------------------------------------------------------------------------------------------- robot
+SINGULAR_PRESET_NOTICE = (
+    "{name}: the orange arrow is the direction the arm has lost (the filter view's weakest); drag the ball "
+    "along it and watch pinv (red) swing while FI stays calm"
+)
+"""The notice after a singular preset: at the singular pose itself every method agrees, a move along the lost
+direction is what tells them apart."""
+
+
 def apply_preset(s: Session, c: cmd.ApplyPreset) -> None:
     presets = s.presets()
     if c.name not in presets:
@@ -186,6 +195,10 @@ def apply_preset(s: Session, c: cmd.ApplyPreset) -> None:
     s.arms.teleport(presets[c.name])
     s.target_to_end_effector()
     s.recorder.clear()
+    if c.name.endswith("singular"):  # say which way to drag: along the direction the arm has lost
+        s.teaching.filter.set_open(True)
+        s.notice = SINGULAR_PRESET_NOTICE.format(name=c.name)
+    s.reframe()
 
 
 def switch_robot(s: Session, c: cmd.SwitchRobot) -> None:

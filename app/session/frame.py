@@ -28,6 +28,12 @@ from app.session.session import Session
 from app.session.sweep_runner import SweepFrame
 from app.session.units import w_unit
 
+GIZMO_ROOM = 0.3
+"""Half the size of the target's gizmo as a fraction of the reach (``app.view.scene`` draws it 2.5 x 0.12 x
+reach): the camera keeps all of it in view."""
+ARROW_ROOM = 0.45
+"""Room kept around the controlled point for the filter view's arrow, fraction of the reach (its length is
+0.3 x reach + σ_min, ``app.session.filter_watch``)."""
 GHOST_APART = 0.01
 """A ghost counts as parted from the main arm when a joint differs by more than this (rad) or its
 end-effector by more than this fraction of the reach."""
@@ -156,6 +162,8 @@ class Frame:
     """Length unit the session runs in ("m", or "cm" in Case III); everything here is in metres."""
     history: HistoryView
     """The recorded rows up to this frame (plots, trails)."""
+    intro: bool = False
+    """True until the user's first command: the first screen's line through the singularity and its caption."""
     filter_open: bool = False
     """Whether the filter view is open (its analysis may still be pending)."""
     filter: FilterFrame | None = None
@@ -168,6 +176,8 @@ class Frame:
     """The lesson step shown in the Lesson panel."""
     ellipsoids: EllipsoidFrame | None = None
     """Every displayed arm's per-method ellipsoids (None while they are off)."""
+    view_path: np.ndarray | None = None
+    """(k, 3) where the target goes over the next period or case, m (sampled at each ``view_version``)."""
     ellipsoid_view: tuple[bool, str, str] = (False, "velocity", "linear")
     """The Ellipsoids folder's settings in force: (on, kind, part)."""
     atlas: AtlasFrame | None = None
@@ -178,12 +188,44 @@ class Frame:
         return self.params.task == "position"
 
     def bounds(self) -> np.ndarray:
-        """(k, 3) points the camera must see: the robot's link origins, the target, the obstacle."""
-        points = [self.robot.chain.forward(self.arms["main"].q).T_world_link[:, :3, 3], self.target_position[None]]
+        """(k, 3) points the camera must see, m: the robot's link origins, the target with its gizmo, where the
+        target goes (a trajectory's period, a case), the obstacle, and the filter view's arrow."""
+        reach = self.robot.geometry.reach
+        tips = np.vstack([np.eye(3), -np.eye(3)])  # (6, 3): the gizmo's arrows lie along the axes
+        points = [
+            self.robot.chain.forward(self.arms["main"].q).T_world_link[:, :3, 3],
+            self.target_position + GIZMO_ROOM * reach * tips,
+        ]
+        if self.view_path is not None and len(self.view_path) > 1:
+            points.append(self.view_path)
+            points.extend(_swung(points[0], self.robot.geometry, self.target_position, self.view_path[::6]))
         if self.obstacle.enabled:
             o = self.obstacle
             points.append(o.center + np.array([o.radii, -o.radii]))
+        if self.filter_open:  # the arrow may not be analysed yet: keep its room around the controlled point
+            points.append(self.ee_position + ARROW_ROOM * reach * tips)
         return np.vstack(points)
+
+
+def _swung(links: np.ndarray, geometry: Any, target: np.ndarray, path: np.ndarray) -> list[np.ndarray]:
+    """The arm's (k, 3) link origins turned about its base axis towards each point of ``path`` (m): where the arm
+    will roughly be as it follows the path (the far end of the line through the base axis is the mirror)."""
+    axis, base = geometry.base_axis, geometry.base_point
+
+    def flat(p: np.ndarray) -> np.ndarray:
+        d = p - base
+        return d - (d @ axis) * axis
+
+    start, swung = flat(target), []
+    for p in path:
+        to = flat(p)
+        if np.linalg.norm(start) < 1e-9 or np.linalg.norm(to) < 1e-9:
+            continue
+        angle = np.arctan2(np.cross(start, to) @ axis, start @ to)
+        k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+        rotation = np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)  # Rodrigues
+        swung.append(base + (links - base) @ rotation.T)
+    return swung
 
 
 class FrameBuilder:
@@ -192,6 +234,18 @@ class FrameBuilder:
     def __init__(self) -> None:
         self._robot: RobotFrame | None = None
         self._sources: tuple[tuple[str, str], ...] | None = None
+        self._path: tuple[int, np.ndarray] | None = None
+        """(view_version, the target's path in metres) of the last framing."""
+
+    def view_path(self, s: Session) -> np.ndarray:
+        """Where the target goes, m: over the case, or one period of a trajectory (sampled once per framing)."""
+        if self._path is None or self._path[0] != s.view_version:
+            if s.case.setup is not None:
+                horizon = float(s.case.setup.duration)
+            else:
+                horizon = trajectories.PERIOD / max(s.target.speed, 1e-3)
+            self._path = (s.view_version, s.units.to_si(s.target.path(s.arms.main.t, horizon)))
+        return self._path[1]
 
     def robot_frame(self, s: Session) -> RobotFrame:
         if self._robot is None or self._robot.version != s.model_version or self._robot.label != s.robot_label:
@@ -273,6 +327,7 @@ class FrameBuilder:
             loading=s.loading,
             units=u.name,
             history=s.recorder.view(),
+            intro=s.teaching.intro,
             filter_open=s.teaching.filter.open,
             filter=s.teaching.filter.frame,
             sweep=s.teaching.sweeps.frame,
@@ -281,6 +336,7 @@ class FrameBuilder:
             ellipsoids=s.teaching.ellipsoids.frame,
             ellipsoid_view=s.teaching.ellipsoids.view,
             atlas=s.teaching.atlas.frame,
+            view_path=self.view_path(s),
         )
 
 

@@ -114,7 +114,7 @@ class Session:
         self.steps = 0
         self.model_version = 0
         self.view_version = 0
-        """Increases when the view should frame the scene again (new robot, case loaded)."""
+        """Increases when the view should frame the scene again (:meth:`reframe`, a new robot, a case)."""
         self.obstacle_version = 0
         self.joint_limits = JointLimitSettings()
         """The joint-limit mode (off by default), applied to every arm by ``push_params``."""
@@ -161,8 +161,7 @@ class Session:
         self.obstacle_version += 1
 
     def build_arms(self, q: np.ndarray, ee_link: str | int, ee_point: np.ndarray) -> None:
-        """New simulations (t = 0, Theta = 0) of every arm at q, controlling ``ee_point`` (session unit) of
-        link ``ee_link``; the ghosts enabled so far stay enabled."""
+        """New simulations (t = 0, Θ = 0) of every arm at q, controlling ``ee_point`` (session unit) of ``ee_link``."""
         ghosts = self.arms.enabled_ghosts if hasattr(self, "arms") else self._ghosts
         self.arms = ArmSet(self.chain, q, self.chain.link_index(ee_link), ee_point, ghosts)
         self.last_main_snapshot = None
@@ -264,6 +263,10 @@ class Session:
         self.target.place(fc.StaticPose(old.to_si(pose.position), pose.quat))
         self.set_reference()
         return f"left {name}" + (": its joint locks are released" if locked else "")
+
+    def reframe(self) -> None:
+        """The view frames robot, target, path and gizmo again (a preset, a trajectory, a lesson step)."""
+        self.view_version += 1
 
     # ------------------------------------------------------------------ running
     def rest(self, resting: bool) -> None:

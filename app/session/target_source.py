@@ -8,6 +8,8 @@ otherwise leaves to the browser dragging it.
 
 from __future__ import annotations
 
+import numpy as np
+
 import fi_core as fc
 from app import trajectories
 
@@ -56,3 +58,10 @@ class TargetSource:
         """The reference pose at time t, held still."""
         s = self.reference.sample(t)
         return fc.StaticPose(s.position, s.quat)
+
+    def path(self, t: float, horizon: float, samples: int = 48) -> np.ndarray:
+        """(k, 3) positions of the reference from t to t + ``horizon`` s, session unit (one point when dragged)."""
+        if self.name == DRAG or horizon <= 0.0:
+            return np.asarray(self.reference.sample(t).position, dtype=float)[None]
+        times = t + np.linspace(0.0, horizon, samples)
+        return np.array([self.reference.sample(float(x)).position for x in times], dtype=float)

@@ -18,6 +18,12 @@ class SetFilterView:
 
 
 @dataclass(frozen=True)
+class StartIntro:
+    """The first screen: the target plays the line through the singularity under a caption, until the user's
+    first command (sent by the server at start-up, never by a browser)."""
+
+
+@dataclass(frozen=True)
 class SetPlots:
     """Which charts the plots panel shows: names of ``app.lessons.lesson.PLOTS``; empty: all of them."""
 

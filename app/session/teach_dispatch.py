@@ -40,6 +40,15 @@ def set_filter_view(s: Any, c: tc.SetFilterView) -> None:
     s.teaching.filter.set_open(_flag("filter view", c.open))
 
 
+INTRO_TRAJECTORY = "line through singularity"
+"""What the first screen plays: every bundled arm's line crosses a singularity within one period."""
+
+
+def start_intro(s: Any, _: tc.StartIntro) -> None:
+    dispatch.set_target_source(s, cmd.SetTargetSource(INTRO_TRAJECTORY))
+    s.teaching.begin_intro()
+
+
 def set_ellipsoids(s: Any, c: tc.SetEllipsoids) -> None:
     s.teaching.ellipsoids.set(c.open, c.kind, c.part)
 
@@ -146,10 +155,12 @@ def set_up_lesson_step(s: Any, _: tc.SetUpLessonStep) -> None:
     title = cursor.frame.title
     lesson_player.set_up(s, cursor.scene, _apply_or_raise)
     s.notice = f"lesson: {title}" + (" (loading...)" if s.pending else "")
+    s.reframe()  # the step's robot, target, path and arrow in view
     if s.pending:  # once its robot or case is installed, the status line says the step is set up
 
         def done() -> None:
             s.notice = f"lesson: {title}"
+            s.reframe()
 
         lesson_player.after_load(s, done)
 
@@ -161,6 +172,7 @@ def _apply_or_raise(s: Any, command: Any) -> None:
 
 
 HANDLERS: dict[type, Callable[[Any, Any], None]] = {
+    tc.StartIntro: start_intro,
     tc.SetFilterView: set_filter_view,
     tc.SetPlots: set_plots,
     tc.SetEllipsoids: set_ellipsoids,

@@ -30,6 +30,17 @@ class Teaching:
         """The per-method ellipsoids."""
         self.atlas = AtlasWatch()
         """The singularity atlas."""
+        self.intro = False
+        """True from start-up until the user's first command: the first screen plays the line through the
+        singularity under a caption that says what to watch (issue 22, item 4)."""
+
+    def begin_intro(self) -> None:
+        """The first screen's caption is shown (the caller has started the line through the singularity)."""
+        self.intro = True
+
+    def end_intro(self) -> None:
+        """The user took over: the caption goes (what plays keeps playing until the user changes it)."""
+        self.intro = False
 
     def choose_plots(self, names: tuple[str, ...]) -> None:
         """Show only these charts (names of ``app.lessons.lesson.PLOTS``, checked by the caller); () shows all.

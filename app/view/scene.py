@@ -47,6 +47,9 @@ COLORS = {
     "obstacle": (0x86, 0x2E, 0x9C),
 }
 """RGB colour of each arm and marker (the plots use the same)."""
+STATUS_COVER_PX = 225
+"""Height of the canvas's bottom strip that the floating status panel covers, px (``app.view.panel``: 205 px
+high, 8 px from the bottom, and a little room): the camera frames the scene above it."""
 TRAIL_SECONDS = 3.0
 ELLIPSOID_SCALE = 0.25
 """Manipulability ellipsoid: semi-axis = sigma_i x this (rad): the end-effector displacement for 0.25 rad."""
@@ -160,18 +163,29 @@ class Scene:
 
     # ------------------------------------------------------------------ camera
     def frame_view(self, frame: Frame | None = None) -> None:
-        """Point every browser's camera (and late joiners') at the robot, the target and the obstacle."""
+        """Point every browser's camera (and late joiners') at the robot, the target and the obstacle.
+
+        Each browser is framed for its own canvas (its shape, its field of view, the strip the status panel
+        covers); a browser that has not reported its canvas yet, and late joiners, get the default framing.
+        """
         frame = frame or self.last_frame
         if frame is None:
             return
-        position, look_at = camera.framing(frame.bounds(), frame.robot.geometry.plane_normal is not None)
+        points, planar = frame.bounds(), frame.robot.geometry.plane_normal is not None
+        position, look_at = camera.framing(points, planar)
         self.server.initial_camera.position = tuple(position)
         self.server.initial_camera.look_at = tuple(look_at)
         self.server.initial_camera.up = (0.0, 0.0, 1.0)
         for client in self.server.get_clients().values():
+            try:
+                cam = client.camera
+                shape = (cam.aspect, cam.fov, STATUS_COVER_PX / max(cam.image_height, 1))
+            except AssertionError:  # no camera message from this browser yet (viser asserts): the default
+                shape = None
+            p, at = (position, look_at) if shape is None else camera.framing(points, planar, *shape)
             with client.atomic():
-                client.camera.position = tuple(position)
-                client.camera.look_at = tuple(look_at)
+                client.camera.position = tuple(p)
+                client.camera.look_at = tuple(at)
                 client.camera.up_direction = (0.0, 0.0, 1.0)
 
     # ------------------------------------------------------------------ gizmo callbacks (browser only)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from app.session.frame import Frame
 
 BUSY = "⏳"
@@ -21,6 +23,40 @@ def loading_text(frame: Frame) -> str | None:
     return f"Loading the {kind} {name!r}"
 
 
+CAPTION_WINDOW = 8.0
+"""Seconds of history the caption's speed ratio is taken over: one period of the line at speed 1."""
+
+
+def speed_ratio(frame: Frame, arm: str, window: float = CAPTION_WINDOW) -> float | None:
+    """Peak commanded ‖q̇‖ of ``arm`` over the main arm's in the last ``window`` s (None: nothing to compare)."""
+    history = frame.history
+    if arm not in frame.arms or arm not in history.buffers:
+        return None
+    rows = max(2, int(window / history.record_period))
+    col = history.column("speed_commanded")
+    main, other = history.buffers["main"].last(rows)[:, col], history.buffers[arm].last(rows)[:, col]
+    if len(main) < 2 or len(other) < 2 or not (np.all(np.isfinite(main)) and np.all(np.isfinite(other))):
+        return None
+    return float(np.max(other) / np.max(main)) if np.max(main) > 0.0 else None
+
+
+def caption(frame: Frame) -> str | None:
+    """The first screen's caption (issue 22, item 4): what to watch as the line crosses the singularity, and
+    why; None once the user has touched anything."""
+    if not frame.intro:
+        return None
+    main = frame.arms["main"].label.split(" ")[0]
+    ratio = speed_ratio(frame, "pinv") if "pinv" in frame.ghosts else None
+    if ratio is None or ratio < 10.0:
+        seen = "watch pinv (red)" if "pinv" in frame.ghosts else f"{main} stays bounded"
+    else:
+        seen = f"pinv (red) asks {ratio:,.0f}× {main}'s joint speed"
+    return (
+        f"**Watch:** at the singularity {seen}: pinv inverts the lost direction (gain 1/σ), {main} filters "
+        "it out. _Drag the ball to take over._"
+    )
+
+
 def status_text(frame: Frame) -> str:
     """The status line: a busy line while loading; method, robot, time and RTF; then the near-singular
     warning, the error, a notice."""
@@ -31,6 +67,9 @@ def status_text(frame: Frame) -> str:
     loading = loading_text(frame)
     lines = [] if loading is None else [busy_line(loading)]
     lines.append(f"**{main.label}** on {frame.robot.name} · t = {frame.t:.2f} s · {state}")
+    intro = caption(frame)
+    if intro is not None:
+        lines.append(intro)
     if frame.case is not None:
         lines.append(f"Playing the paper's {frame.case}" + (" (simulated in cm)." if frame.units == "cm" else "."))
     if frame.error is not None:

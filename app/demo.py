@@ -41,6 +41,9 @@ BEHIND_CLIENT_FRAMES_PER_S = 500.0
 MIN_RENDER_HZ = 10.0
 """The render rate never drops below this, whatever the load."""
 PANEL_HZ = 4.0
+CHASE_SECONDS = 0.012
+"""After a command that follows a pause, every frame of the next 12 ms of simulated time (three of the runner's
+4 ms batches) is shown at once, not at the next 1/60 s: a drag's first millimetre reaches the page sooner."""
 IDLE_PERIOD = 0.5
 """Seconds between two looks of the render thread while nobody is connected."""
 ROBOT_SWITCHES_PER_S = 0.5
@@ -103,6 +106,9 @@ class Demo:
         self._thread: threading.Thread | None = None
         self._last_seq = frame.seq
         self._last_panel = 0.0
+        self._chased: tuple[int, float] = (0, -1.0)
+        """(ticket, simulated time) of the last command shown: every frame up to that time is shown at once."""
+        self._last_command = 0.0
         self._failure: str | None = None
         self.failures = 0
         """Frames the view failed to show (each distinct failure is logged once)."""
@@ -147,6 +153,7 @@ class Demo:
                 if self.scene.rebuilds_for(frame):  # seconds on a busy machine: say so first
                     self.gui.show_busy(f"Showing the {frame.robot.name}")
                 self.scene.render(frame)
+                self.server.flush()  # send the frame now: viser would hold it up to 1/60 s for more messages
                 self.gui.teach.after_render(frame)  # a recording's clock
             if panel:
                 self.gui.refresh(frame)
@@ -176,7 +183,36 @@ class Demo:
             if panel:
                 self._last_panel = start
             self.render_once(panel)
-            self._stop.wait(max(0.0, period - (time.perf_counter() - start)))
+            self._wait_for_frame(start, period, frame.seq, frame.applied)
+
+    def _wait_for_frame(self, start: float, period: float, seq: int, applied: int) -> None:
+        """Sleep until the next render: the end of the period, or at once for a new frame that shows a command's
+        effect (a drag: issue 22, item 11): the frame that applied it, then the first one stepped after it;
+        while no new frame comes (nothing moves), until the panel is due.
+
+        The runner sets ``published`` with each frame, so nothing polls: an idle page costs no drawing.
+        """
+        event = self.runner.published
+        shown = self.runner.frame
+        if shown.applied != self._chased[0]:  # a command's frame is shown: chase its first steps
+            fresh = start - self._last_command >= period  # a new drag, not one of a stream of them
+            self._last_command = start
+            self._chased = (shown.applied, shown.t + CHASE_SECONDS if fresh else -1.0)
+        while not self._stop.is_set():
+            now = time.perf_counter()
+            frame = self.runner.frame
+            moved = frame.seq != seq
+            chasing = frame.applied == self._chased[0] and frame.t <= self._chased[1]
+            if moved and (frame.applied != applied or chasing or now - start >= period):
+                return
+            panel_due = self._last_panel + 1.0 / PANEL_HZ
+            if not moved and now >= panel_due:
+                return
+            event.clear()
+            if self.runner.frame.seq != frame.seq:
+                continue  # published between the look and the clear
+            wait = (start + period - now) if moved else (panel_due - now)
+            event.wait(max(0.0005, min(wait, 1.0 / PANEL_HZ)))
 
     def start(self) -> None:
         """Start the simulation and render threads."""

@@ -18,6 +18,7 @@ TABLE = {
     "app_soak": "summary ur5:",
     "app_step_cost": "| ur5 |",
     "core_benchmark": "One closed-loop step (Simulation.step)",
+    "drag_latency": "| 3 | ",
     "guard_cost": "real-time factor, median (min)",
     "idle_cpu": "| ur5 |",
     "joint_limits_benchmark": "objective+clamp",

@@ -96,6 +96,8 @@ class Runner:
         self._tickets = 0
         self._applied = 0
         self._wake = threading.Event()
+        self.published = threading.Event()
+        """Set with every new frame: the render thread sleeps on it instead of polling (a drag shows at once)."""
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._loader = BackgroundLoader(self._post)
@@ -305,3 +307,4 @@ class Runner:
         s.teaching.update(s, now)
         self._seq += 1
         self.frame = self._builder.build(s, self._seq, self._applied, (self._rate.rtf, self._rate.step_rate))
+        self.published.set()

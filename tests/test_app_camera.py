@@ -94,11 +94,15 @@ def test_every_path_frames_robot_gizmo_path_obstacle_and_arrow(make_demo, ur5, w
         assert np.min(np.linalg.norm(points - frame.ee_position, axis=1)) <= 0.5 * reach
 
 
-def test_the_line_frames_the_arm_at_the_far_end_too(runner):
+def test_the_line_frames_every_arm_all_along_it(runner):
+    # the FI reaches the far end of the line over the top, pinv by turning the base half a turn: the camera
+    # framed at the start sees every arm's links over a whole period
     runner.submit(cmd.SetTargetSource("line through singularity"))
     frame = runner.advance(2)
-    points = frame.bounds()
-    geometry = frame.robot.geometry
-    elbow = frame.robot.chain.forward(frame.arms["main"].q).T_world_link[3, :3, 3]
-    mirrored = 2 * geometry.project_on_base_axis(elbow) - elbow  # the elbow turned half a turn about the base axis
-    assert np.min(np.linalg.norm(points - mirrored, axis=1)) < 0.1 * geometry.reach
+    position, look_at = camera.framing(frame.bounds(), False)
+    links = []
+    for _ in range(16):
+        frame = runner.advance(int(0.5 / runner.dt))
+        for arm in frame.arms.values():
+            links.append(frame.robot.chain.forward(arm.q).T_world_link[:, :3, 3])
+    assert_framed(np.vstack(links), position, look_at, tight=False)

@@ -113,3 +113,15 @@ def test_a_regular_preset_says_nothing_about_arrows(ur5):
         assert not frame.filter_open and (frame.notice is None or "arrow" not in frame.notice)
     finally:
         r.stop()
+
+
+def test_a_singular_preset_without_the_pinv_ghost_says_to_turn_it_on(ur5):
+    r = Runner(ur5, ghosts=())
+    try:
+        r.submit(cmd.ApplyPreset("shoulder singular"))
+        assert "turn on the pinv ghost" in r.advance(5).notice
+        r.submit(cmd.SetGhost("pinv", True))
+        r.submit(cmd.ApplyPreset("shoulder singular"))
+        assert "watch pinv (red) swing" in r.advance(5).notice
+    finally:
+        r.stop()

@@ -181,7 +181,7 @@ def set_joint_limits(s: Session, c: cmd.SetJointLimits) -> None:
 # ---------------------------------------------------------------------------------------------- robot
 SINGULAR_PRESET_NOTICE = (
     "{name}: the orange arrow is the direction the arm has lost (the filter view's weakest); drag the ball "
-    "along it and watch pinv (red) swing while FI stays calm"
+    "along it, {watch} swing while FI stays calm"
 )
 """The notice after a singular preset: at the singular pose itself every method agrees, a move along the lost
 direction is what tells them apart."""
@@ -197,7 +197,8 @@ def apply_preset(s: Session, c: cmd.ApplyPreset) -> None:
     s.recorder.clear()
     if c.name.endswith("singular"):  # say which way to drag: along the direction the arm has lost
         s.teaching.filter.set_open(True)
-        s.notice = SINGULAR_PRESET_NOTICE.format(name=c.name)
+        watch = "watch pinv (red)" if "pinv" in s.arms.enabled_ghosts else "turn on the pinv ghost (red) and watch it"
+        s.notice = SINGULAR_PRESET_NOTICE.format(name=c.name, watch=watch)
     s.reframe()
 
 

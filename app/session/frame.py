@@ -198,7 +198,7 @@ class Frame:
         ]
         if self.view_path is not None and len(self.view_path) > 1:
             points.append(self.view_path)
-            points.extend(_swung(points[0], self.robot.geometry, self.target_position, self.view_path[::6]))
+            points.append(_reach_ring(self.robot.geometry))
         if self.obstacle.enabled:
             o = self.obstacle
             points.append(o.center + np.array([o.radii, -o.radii]))
@@ -207,25 +207,15 @@ class Frame:
         return np.vstack(points)
 
 
-def _swung(links: np.ndarray, geometry: Any, target: np.ndarray, path: np.ndarray) -> list[np.ndarray]:
-    """The arm's (k, 3) link origins turned about its base axis towards each point of ``path`` (m): where the arm
-    will roughly be as it follows the path (the far end of the line through the base axis is the mirror)."""
-    axis, base = geometry.base_axis, geometry.base_point
-
-    def flat(p: np.ndarray) -> np.ndarray:
-        d = p - base
-        return d - (d @ axis) * axis
-
-    start, swung = flat(target), []
-    for p in path:
-        to = flat(p)
-        if np.linalg.norm(start) < 1e-9 or np.linalg.norm(to) < 1e-9:
-            continue
-        angle = np.arctan2(np.cross(start, to) @ axis, start @ to)
-        k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-        rotation = np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)  # Rodrigues
-        swung.append(base + (links - base) @ rotation.T)
-    return swung
+def _reach_ring(geometry: Any) -> np.ndarray:
+    """(5, 3) the arm's reach around its shoulder, m: four points on the circle perpendicular to the base axis and
+    one above. An arm that follows a path may reach it in any configuration (the FI reaches the far end of the
+    line through the base axis over the top, pinv by turning the base half a turn): all lie within the reach."""
+    axis = geometry.base_axis
+    e1 = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    return geometry.shoulder + geometry.reach * np.array([e1, -e1, e2, -e2, axis])
 
 
 class FrameBuilder:

@@ -67,7 +67,7 @@ def main() -> int:
     if args.in_app:
         nx, ny = (int(n) for n in args.grid.split("x"))
         apps = []
-        for i in range(max(1, args.repeat)):
+        for _ in range(max(1, args.repeat)):
             load0 = os.getloadavg()[0]
             apps.append(in_app(nx, ny, float(args.duration)))
             print(f"{'app':>3}  {apps[-1]:7.1f}  {load0:11.2f}  {os.getloadavg()[0]:10.2f}", flush=True)

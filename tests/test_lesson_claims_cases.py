@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import wait_for
 
 import robots
 from app.session import commands as cmd
@@ -60,14 +59,14 @@ def run_case(runner, step: int, *changes: object):
 
 # ---------------------------------------------------------------------- What a singularity is
 def test_at_the_regular_pose_every_singular_value_is_well_away_from_zero(lessons):
-    sigma = set_up(lessons, "singularity", 0).filter.sigma
-    assert len(sigma) == 6 and sigma.min() > 0.1  # measured 0.22
+    # the σ_min chart's number (the filter view's table is refreshed at most 10 times a second of the real clock)
+    assert set_up(lessons, "singularity", 0).arms["main"].diagnostics.sigma_min > 0.1  # measured 0.22
 
 
 @pytest.mark.parametrize("step,name", [(1, "elbow"), (2, "wrist"), (3, "shoulder")])
 def test_at_each_singular_preset_sigma_min_and_w_are_zero(lessons, step, name):
     frame = set_up(lessons, "singularity", step)
-    assert frame.filter.sigma.min() < 1e-6, name
+    assert frame.arms["main"].diagnostics.sigma_min < 1e-6, name
     assert frame.arms["main"].diagnostics.manipulability < 1e-6, name
 
 
@@ -81,11 +80,11 @@ def test_from_the_elbow_singularity_a_target_away_from_the_base_is_out_of_reach(
 
 
 def test_the_wrist_singularity_needs_the_orientation_in_the_task(lessons):
+    assert set_up(lessons, "singularity", 2).arms["main"].diagnostics.sigma_min < 1e-6
     frame = set_up(lessons, "singularity", 2, 0.3, cmd.UpdateParams.of(task="position"))
-    # the filter view analyses at most 10 times a second of the runner's (real) clock: until it has redone it
-    assert wait_for(lambda: len(lessons.advance(10).filter.sigma) == 3, 60)
-    frame = lessons.advance(1)
-    assert frame.filter.sigma.min() > 0.1  # "switch the task to position and σ_min recovers": measured 0.26
+    assert (
+        frame.arms["main"].diagnostics.sigma_min > 0.1
+    )  # "switch the task to position and σ_min recovers": measured 0.26
 
 
 # ---------------------------------------------------------------------- The paper's four case studies

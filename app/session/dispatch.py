@@ -217,7 +217,7 @@ def switch_robot(s: Session, c: cmd.SwitchRobot) -> None:
     number = s.request_load(f"robot {label!r}", lambda: s.load_model(source, ee))
     s.pending = {number: install}
     s.loading = ("robot", label)
-    s.notice = f"loading {label}..."
+    s.notice = None  # the status panel's busy line says what loads (a notice said it a second time)
 
 
 def load_case(s: Session, c: cmd.LoadCase) -> None:
@@ -238,7 +238,7 @@ def load_case(s: Session, c: cmd.LoadCase) -> None:
     number = s.request_load(name, job)
     s.pending = {number: start}
     s.loading = ("case", name)
-    s.notice = f"loading {titles[name]}..."
+    s.notice = None  # the busy line says it
 
 
 def loaded(s: Session, c: Loaded) -> None:

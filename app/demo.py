@@ -187,8 +187,8 @@ class Demo:
 
     def _wait_for_frame(self, start: float, period: float, seq: int, applied: int) -> None:
         """Sleep until the next render: the end of the period, or at once for a new frame that shows a command's
-        effect (a drag: issue 22, item 11): the frame that applied it, then the first one stepped after it;
-        while no new frame comes (nothing moves), until the panel is due.
+        effect (a drag: issue 22, item 11): the frame that applied it, then, after a pause, every frame of the
+        next ``CHASE_SECONDS`` of simulated time; while no new frame comes (nothing moves), until the panel is due.
 
         The runner sets ``published`` with each frame, so nothing polls: an idle page costs no drawing.
         """

@@ -8,7 +8,9 @@ process that dies or goes silent ends the run with its exit code and last output
 
 from __future__ import annotations
 
+import asyncio
 import importlib
+import os
 import queue
 import re
 import subprocess
@@ -119,3 +121,68 @@ class Child:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process (and its threads), s."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+class Watchers:
+    """``count`` registered raw websocket clients on their own asyncio loop thread, reading everything."""
+
+    def __init__(self, port: int, count: int) -> None:
+        self.port, self.count = port, count
+        self.ready = threading.Event()
+        self.error: str | None = None
+        self.frames = 0
+        self._loop = asyncio.new_event_loop()
+        self._stop = asyncio.Event()  # bound to the loop that first waits on it (Python >= 3.10)
+        self._thread = threading.Thread(target=self._loop.run_forever, daemon=True)
+
+    async def _client(self, served: list[int]) -> None:
+        import websockets.asyncio.client
+
+        from tests.ws_client import CAMERA, SUBPROTOCOL, decode_frame, encode
+
+        url, origin = f"ws://127.0.0.1:{self.port}", f"http://127.0.0.1:{self.port}"
+        try:
+            async with websockets.asyncio.client.connect(
+                url, origin=origin, subprotocols=[SUBPROTOCOL], max_size=None, open_timeout=60
+            ) as ws:
+                await ws.send(encode(CAMERA))
+                async for frame in ws:
+                    self.frames += 1
+                    if any(m["type"] == "ReplayDoneMessage" for m in decode_frame(frame)):
+                        served.append(1)
+                        if len(served) == self.count:
+                            self.ready.set()
+        except Exception as exc:  # reported by wait(): a refused client is a failed run, said in one line
+            self.error = f"{type(exc).__name__}: {exc}"
+            self.ready.set()
+
+    async def _main(self) -> None:
+        served: list[int] = []
+        tasks = [asyncio.create_task(self._client(served)) for _ in range(self.count)]
+        await self._stop.wait()
+        for task in tasks:  # closed before the loop stops: no task is left pending
+            task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+
+    def __enter__(self) -> Watchers:
+        self._thread.start()
+        self._done = asyncio.run_coroutine_threadsafe(self._main(), self._loop)
+        if self.count == 0:
+            self.ready.set()
+        return self
+
+    def wait(self, timeout: float) -> None:
+        if not self.ready.wait(timeout) or self.error is not None:
+            raise BenchmarkError(f"the clients were not served within {timeout:.0f} s: {self.error or 'no reply'}")
+
+    def __exit__(self, *exc: object) -> None:
+        self._loop.call_soon_threadsafe(self._stop.set)
+        self._done.result(timeout=30)
+        self._loop.call_soon_threadsafe(self._loop.stop)
+        self._thread.join(10)

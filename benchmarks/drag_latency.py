@@ -16,16 +16,10 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
-import threading
 import time
-from pathlib import Path
 from typing import Any
 
-from bench_support import BenchmarkError, Child, run  # benchmarks/ is on sys.path when this script runs
-
-REPO = Path(__file__).resolve().parent.parent
-if str(REPO) not in sys.path:  # tests/ws_client.py, from the repository root without PYTHONPATH
-    sys.path.insert(0, str(REPO))
+from bench_support import BenchmarkError, Child, Watchers, run  # benchmarks/ is on sys.path when this script runs
 
 STEP = 0.05
 """Target step, m."""
@@ -41,28 +35,6 @@ def connect(port: int) -> Any:
     return WsClient(port, origin=f"http://127.0.0.1:{port}").handshake()
 
 
-class Watchers:
-    """``count`` raw clients that stay connected and read everything (dropping it), until :meth:`close`."""
-
-    def __init__(self, port: int, count: int) -> None:
-        self.clients = [connect(port) for _ in range(count)]
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._read, daemon=True)
-        self._thread.start()
-
-    def _read(self) -> None:
-        while not self._stop.is_set():
-            for client in self.clients:
-                client.pump(0.002)
-                client.messages.clear()
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join(10)
-        for client in self.clients:
-            client.close()
-
-
 def ee_positions(client: Any, timeout: float) -> list[list[float]]:
     """Receive for ``timeout`` s; the new ``/ee`` positions in order (the messages are consumed)."""
     client.pump(timeout)
@@ -72,40 +44,44 @@ def ee_positions(client: Any, timeout: float) -> list[list[float]]:
 
 
 def measure(port: int, drags: int, watchers: int) -> list[float]:
-    """Latencies (s) of ``drags`` drags by one client while ``watchers`` others watch."""
-    crowd = Watchers(port, watchers)
-    client = connect(port)
-    try:
-        position, deadline = None, time.monotonic() + 60
-        while position is None and time.monotonic() < deadline:
-            seen = ee_positions(client, 0.05)
-            position = seen[-1] if seen else None
-        if position is None:
-            raise BenchmarkError("no end-effector position received within 60 s")
-        start, latencies = position, []
-        for i in range(drags):
-            before = position
-            target = [start[0] + (STEP if i % 2 == 0 else 0.0), start[1], start[2]]
-            sent = time.perf_counter()
-            client.send({"type": "TransformControlsUpdateMessage", "name": "/target", "wxyz": [1.0, 0.0, 0.0, 0.0],
-                         "position": target})  # fmt: skip
-            moved = None
-            while moved is None and time.perf_counter() - sent < 5.0:
-                for p in ee_positions(client, 0.001):
-                    position = p
-                    if sum((a - b) ** 2 for a, b in zip(p, before, strict=True)) ** 0.5 >= MOVED:
-                        moved = time.perf_counter()
-                        break
-            if moved is not None:
-                latencies.append(moved - sent)
-            end = time.perf_counter() + GAP
-            while time.perf_counter() < end:
-                seen = ee_positions(client, 0.02)
-                position = seen[-1] if seen else position
-        return latencies
-    finally:
-        client.close()
-        crowd.close()
+    """Latencies (s) of ``drags`` drags by one client while ``watchers`` others watch (registered, reading)."""
+    with Watchers(port, watchers) as crowd:
+        crowd.wait(60)
+        client = connect(port)
+        try:
+            return _drag(client, drags)
+        finally:
+            client.close()
+
+
+def _drag(client: Any, drags: int) -> list[float]:
+    position, deadline = None, time.monotonic() + 60
+    while position is None and time.monotonic() < deadline:
+        seen = ee_positions(client, 0.05)
+        position = seen[-1] if seen else None
+    if position is None:
+        raise BenchmarkError("no end-effector position received within 60 s")
+    start, latencies = position, []
+    for i in range(drags):
+        before = position
+        target = [start[0] + (STEP if i % 2 == 0 else 0.0), start[1], start[2]]
+        sent = time.perf_counter()
+        client.send({"type": "TransformControlsUpdateMessage", "name": "/target", "wxyz": [1.0, 0.0, 0.0, 0.0],
+                     "position": target})  # fmt: skip
+        moved = None
+        while moved is None and time.perf_counter() - sent < 5.0:
+            for p in ee_positions(client, 0.001):
+                position = p
+                if sum((a - b) ** 2 for a, b in zip(p, before, strict=True)) ** 0.5 >= MOVED:
+                    moved = time.perf_counter()
+                    break
+        if moved is not None:
+            latencies.append(moved - sent)
+        end = time.perf_counter() + GAP
+        while time.perf_counter() < end:
+            seen = ee_positions(client, 0.02)
+            position = seen[-1] if seen else position
+    return latencies
 
 
 def main() -> int:

@@ -25,7 +25,7 @@ for extra in reversed(os.environ.get("PYTHONPATH", "").split(os.pathsep)):  # an
     if extra:
         sys.path.insert(0, extra)
 
-from tests.browser_flags import CHROMIUM, CHROMIUM_ARGS  # noqa: E402  (one list for every script)
+from screenshot_page import demo_page  # noqa: E402  (docs/ is on sys.path when this script runs)
 
 TIMEOUT_MS = 120_000
 
@@ -46,20 +46,6 @@ def _settle(demo, seconds: float, timeout: float = 180.0) -> None:
     time.sleep(seconds)
 
 
-def _page(p, url):
-    browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-    page = browser.new_page(viewport={"width": 1280, "height": 800})
-    page.set_default_timeout(TIMEOUT_MS)
-    page.goto(url, timeout=TIMEOUT_MS)
-    page.get_by_text("Frame view").first.wait_for(timeout=TIMEOUT_MS)
-    try:
-        page.get_by_text("Software WebGL rendering detected").first.wait_for(timeout=10_000)
-        page.locator(".mantine-Notification-closeButton").first.click(timeout=TIMEOUT_MS)
-    except Exception:  # no notice this time
-        pass
-    return browser, page
-
-
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tag", required=True, help="before or after")
@@ -68,61 +54,33 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
-    from playwright.sync_api import sync_playwright
-
     from app import server
     from app.session import commands as cmd
     from app.session import teach_commands as tc
 
     print("app from", server.__file__)
-    with sync_playwright() as p:
-        # 4: the first screen as a newcomer starts it (no option), 20 s after opening.
-        srv, demo = server.start(server.build_parser().parse_args(["--port", "0"]))
-        try:
-            browser, page = _page(p, f"http://127.0.0.1:{srv.get_port()}")
-            _settle(demo, 20.0)
-            _save(page, out / f"4_{args.tag}.png")
-            # 7: the status panel with the warning, both ghosts and a rejected value.
-            demo.runner.submit(cmd.SetTargetSource("line through singularity"))
-            _settle(demo, 6.0)
-            demo.runner.submit(cmd.UpdateParams.of(lambda_p=1e9))
-            _settle(demo, 2.0)
-            _save(page, out / f"7_{args.tag}.png")
-            browser.close()
-        finally:
-            demo.stop()
-            srv.stop()
-        srv, demo = server.start(server.build_parser().parse_args(["--port", "0", "--scenario", "drag"]))
-        run = demo.runner.submit
-        try:
-            browser, page = _page(p, f"http://127.0.0.1:{srv.get_port()}")
-            _settle(demo, 3.0)
-            # 3a: Task -> Target -> case1.
-            run(cmd.SetTargetSource("case1"))
-            _settle(demo, 6.0)
-            _save(page, out / f"3a_{args.tag}.png")
-            # 1: Lessons -> the paper's cases -> Case IV -> Set up: the commanded speed chart.
-            run(tc.SelectLesson("paper", 3))
-            run(tc.SetUpLessonStep())
-            _settle(demo, 8.0)
-            _save(page, out / f"1_{args.tag}.png")
-            # 2: then a robot switch: which charts come back.
-            run(cmd.SwitchRobot("ur5"))
-            _settle(demo, 8.0)
-            _save(page, out / f"2_{args.tag}.png")
-            # 3b: lesson 1 step 2, the tool's arrow.
-            run(tc.SelectLesson("singularity", 1))
-            run(tc.SetUpLessonStep())
-            _settle(demo, 6.0)
-            _save(page, out / f"3b_{args.tag}.png")
-            # 3c: the preset "shoulder singular".
-            run(cmd.ApplyPreset("shoulder singular"))
-            _settle(demo, 6.0)
-            _save(page, out / f"3c_{args.tag}.png")
-            browser.close()
-        finally:
-            demo.stop()
-            srv.stop()
+    # (item, commands, seconds to settle), in order on one page each
+    first_screen = [  # as a newcomer starts it (no option)
+        ("4", (), 20.0),  # 20 s after opening
+        (None, (cmd.SetTargetSource("line through singularity"),), 6.0),  # the warning, both ghosts...
+        ("7", (cmd.UpdateParams.of(lambda_p=1e9),), 2.0),  # ...and a rejected value
+    ]
+    walk = [
+        (None, (), 3.0),
+        ("3a", (cmd.SetTargetSource("case1"),), 6.0),  # Task -> Target -> case1
+        ("1", (tc.SelectLesson("paper", 3), tc.SetUpLessonStep()), 8.0),  # Case IV's commanded speed chart
+        ("2", (cmd.SwitchRobot("ur5"),), 8.0),  # then a robot switch: which charts come back
+        ("3b", (tc.SelectLesson("singularity", 1), tc.SetUpLessonStep()), 6.0),  # the tool's arrow
+        ("3c", (cmd.ApplyPreset("shoulder singular"),), 6.0),
+    ]
+    for argv, steps in (((), first_screen), (("--scenario", "drag"), walk)):
+        with demo_page(1280, 800, argv) as (demo, page):
+            for item, commands, seconds in steps:
+                for command in commands:
+                    demo.runner.submit(command)
+                _settle(demo, seconds)
+                if item is not None:
+                    _save(page, out / f"{item}_{args.tag}.png")
     return 0
 
 

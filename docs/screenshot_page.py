@@ -1,6 +1,7 @@
 """The demo and a headless Chromium page on it, for the scripts that take the docs' screenshots.
 
-``with demo_page() as (demo, page):`` starts the demo in-process as ``fi-demo --port 0`` does (UR5), opens
+``with demo_page() as (demo, page):`` starts the demo in-process as ``fi-demo --port 0 --scenario drag`` does
+(UR5, a still target; ``argv`` replaces ``--scenario drag``, ``()`` gives the first screen), opens
 Debian's Chromium on it, waits for the panel and closes the software-WebGL notice; both are stopped at the
 end. Run the scripts from the repository root: ``python docs/make_ux_screenshots.py ...``.
 """
@@ -21,14 +22,16 @@ from tests.browser_flags import CHROMIUM, CHROMIUM_ARGS  # noqa: E402  (one list
 
 
 @contextlib.contextmanager
-def demo_page(width: int = 1280, height: int = 720) -> Iterator[tuple[Any, Any]]:
+def demo_page(
+    width: int = 1280, height: int = 720, argv: tuple[str, ...] = ("--scenario", "drag")
+) -> Iterator[tuple[Any, Any]]:
     """(demo, page): the running ``app.demo.Demo`` and a Playwright page showing it at width x height px."""
     from playwright.sync_api import TimeoutError as PlaywrightTimeout
     from playwright.sync_api import sync_playwright
 
     from app import server
 
-    srv, demo = server.start(server.build_parser().parse_args(["--port", "0"]))
+    srv, demo = server.start(server.build_parser().parse_args(["--port", "0", *argv]))
     try:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)

@@ -114,3 +114,16 @@ def scheduler(text: str) -> str:
         raise argparse.ArgumentTypeError(
             f"invalid scheduler {shown!r}: expected an address such as tcp://HOST:8786 (tcp, tls, ws or wss)"
         ) from None
+
+
+MAX_STUDENTS = 60
+"""Largest ``--students``: the guard serves 64 websockets at once (``app.guard.admission``)."""
+
+
+def students(text: str) -> int:
+    """``--students``: classroom seats at most, 1..``MAX_STUDENTS``."""
+    if not text.strip().isdigit() or len(text.strip()) > 4 or not 1 <= int(text) <= MAX_STUDENTS:
+        raise argparse.ArgumentTypeError(
+            f"invalid students {text[:20]!r}: expected an integer from 1 to {MAX_STUDENTS}"
+        )
+    return int(text)

@@ -74,6 +74,9 @@ class Demo:
         pause_unwatched: Idle (no stepping, no drawing) while no browser is connected.
         guard: The server's websocket guard (:func:`app.guard.install_guard`), if any: it rate-limits, per
             browser, the controls that start heavy work (robot switches, CSV exports).
+        owns_runner: :meth:`start` and :meth:`stop` start and stop the runner too; False for a classroom
+            seat's view (``app.classroom``), which comes and goes with its browser while the seat's runner
+            waits for it.
     """
 
     def __init__(
@@ -83,8 +86,10 @@ class Demo:
         robot_choices: Mapping[str, tuple[str, str | None]] | None = None,
         pause_unwatched: bool = True,
         guard: Guard | None = None,
+        owns_runner: bool = True,
     ) -> None:
         self.server = server
+        self.owns_runner = bool(owns_runner)
         self.guard = guard
         self.runner = runner
         self.pause_unwatched = bool(pause_unwatched)
@@ -215,21 +220,28 @@ class Demo:
             event.wait(max(0.0005, min(wait, 1.0 / PANEL_HZ)))
 
     def start(self) -> None:
-        """Start the simulation and render threads."""
-        self.runner.start()
+        """Start the simulation (if owned) and render threads."""
+        if self.owns_runner:
+            self.runner.start()
         self._stop.clear()
         self._thread = threading.Thread(target=self._render_loop, name="fi-demo-render", daemon=True)
         self._thread.start()
 
     def stop(self, timeout: float = 5.0) -> None:
-        """Stop both threads (the server is the caller's)."""
+        """Stop the render thread and the simulation (if owned); the server is the caller's."""
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout)
             self._thread = None
-        self.runner.stop(timeout)
+        if self.owns_runner:
+            self.runner.stop(timeout)
+
+    @property
+    def robot_name(self) -> str:
+        """The robot shown now."""
+        return self.runner.model.name
 
     @property
     def running(self) -> bool:
-        """True while either of the demo's threads is alive."""
-        return (self._thread is not None and self._thread.is_alive()) or self.runner.running
+        """True while either of the demo's threads is alive (the runner's only if owned)."""
+        return (self._thread is not None and self._thread.is_alive()) or (self.owns_runner and self.runner.running)

@@ -24,6 +24,9 @@ from app import cli_args
 from app.stop_signals import StopSignals
 from fi_core import FiError
 
+DEFAULT_STUDENTS = 8
+"""Default --students: seats that move at once share one process, so past about two of them the simulations
+slow down (docs/app.md, "Classroom mode")."""
 DEFAULT_ROBOT = "ur5"
 """A 6-DoF arm whose shoulder, elbow and wrist singularities are all easy to reach by dragging."""
 EXIT_USAGE = cli_args.EXIT_USAGE
@@ -112,6 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="start from a scenario saved from the demo (Record and scenarios folder): its robot, task, gains, "
         "ghosts, pose, target, obstacle and joint limits",
     )
+    _classroom_options(parser)
     parser.add_argument(
         "--ghosts",
         default="fi,dls,pinv",
@@ -120,6 +124,24 @@ def build_parser() -> argparse.ArgumentParser:
         "ghost of the main arm's own method is never shown) or 'none'",
     )
     return parser
+
+
+def _classroom_options(parser: argparse.ArgumentParser) -> None:
+    """``--classroom`` and ``--students`` (app.classroom)."""
+    parser.add_argument(
+        "--classroom",
+        action="store_true",
+        help="give every browser tab its own session (robot, target, gains, case, lesson, plots), kept across a "
+        "reload; without it every browser shares one scene (e.g. on a projector)",
+    )
+    parser.add_argument(
+        "--students",
+        type=cli_args.students,
+        default=DEFAULT_STUDENTS,
+        metavar="N",
+        help=f"with --classroom: seats at most, 1-{cli_args.MAX_STUDENTS} (default {DEFAULT_STUDENTS}); the seats "
+        "share one process, so only about two can move at real time at once on a 2-core machine",
+    )
 
 
 def check_listen(host: str, port: int) -> None:
@@ -189,8 +211,6 @@ def start(args: argparse.Namespace, *, guarded: bool = True) -> tuple[Any, Any]:
     """
     import robots
     from app.demo import Demo
-    from app.session.commands import SetTargetSource
-    from app.session.runner import Runner
 
     source = model_source(args)
     try:
@@ -201,6 +221,38 @@ def start(args: argparse.Namespace, *, guarded: bool = True) -> tuple[Any, Any]:
     except (OSError, ValueError) as exc:  # e.g. an unreadable or malformed file
         raise DemoError(f"cannot load {source[0]!r}: {exc}") from None
     ghosts = parse_ghosts(args.ghosts)
+    runner = build_runner(args, model, source, ghosts)  # checks the scenario options before the server starts
+    check_listen(args.host, args.port)
+    server, guard = open_server(args.host, args.port, tuple(args.allowed_origins or ()), guarded=guarded)
+    choices: dict[str, tuple[str, str | None]] = {name: (name, None) for name in robots.available()}
+    if args.urdf is not None:
+        choices = {f"{model.name} (your URDF)": source, **choices}
+    if args.classroom:
+        from app.classroom import Classroom
+        from app.session.seats import Seats
+
+        runner.stop()  # each seat builds its own, as this one was built
+        classroom = Classroom(
+            server, lambda: build_runner(args, model, source, ghosts), choices, Seats(args.students), guard=guard
+        )
+        classroom.robot_name = model.name
+        classroom.start()
+        return server, classroom
+    server.gui.set_panel_label("fi-demo")
+    demo = Demo(server, runner, choices, guard=guard)
+    demo.start()
+    return server, demo
+
+
+def build_runner(args: argparse.Namespace, model: Any, source: tuple[str, str | None], ghosts: tuple[str, ...]) -> Any:
+    """A runner on ``model`` set up as the command line asks: its scenario, scenario file or first screen.
+
+    Raises:
+        DemoError: an unknown scenario, both scenario options, or a scenario file the session refuses.
+    """
+    from app.session.commands import SetTargetSource
+    from app.session.runner import Runner
+
     runner = Runner(model, ghosts=ghosts, model_source=source, sweep_cluster=sweep_cluster(args))
     if args.scenario is not None:
         if args.scenario not in runner.target_sources:
@@ -218,15 +270,7 @@ def start(args: argparse.Namespace, *, guarded: bool = True) -> tuple[Any, Any]:
 
         runner.submit(StartIntro())  # the first screen plays the line through a singularity (issue 22, item 4)
         runner.process_pending()
-    check_listen(args.host, args.port)
-    server, guard = open_server(args.host, args.port, tuple(args.allowed_origins or ()), guarded=guarded)
-    choices: dict[str, tuple[str, str | None]] = {name: (name, None) for name in robots.available()}
-    if args.urdf is not None:
-        choices = {f"{model.name} (your URDF)": source, **choices}
-    server.gui.set_panel_label("fi-demo")
-    demo = Demo(server, runner, choices, guard=guard)
-    demo.start()
-    return server, demo
+    return runner
 
 
 def sweep_cluster(args: argparse.Namespace):
@@ -342,8 +386,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             server.stop()
 
     with StopSignals() as signals:
+        mode = f" in classroom mode ({args.students} seats, one session per browser tab)" if args.classroom else ""
         for url in urls(args.host, server.get_port()):
-            print(f"fi-demo: {demo.runner.model.name} running, open {url}", flush=True)
+            print(f"fi-demo: {demo.robot_name} running{mode}, open {url}", flush=True)
         print("fi-demo: press Ctrl-C to stop", flush=True)
         try:
             signals.wait()

@@ -85,3 +85,21 @@ def make_demo():
     for server, demo in made:
         demo.stop()
         server.stop()
+
+
+@pytest.fixture
+def chromium():
+    """Debian's headless Chromium, launched by Playwright with the repository's flags (a missing browser fails
+    the test, it is never skipped)."""
+    from browser_flags import CHROMIUM, CHROMIUM_ARGS
+
+    if not CHROMIUM.exists():
+        pytest.fail(f"{CHROMIUM} is missing: install Debian's chromium (apt-get install chromium) to run this test")
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        try:
+            yield browser
+        finally:
+            browser.close()

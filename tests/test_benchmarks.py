@@ -17,6 +17,7 @@ HELPERS = {"bench_support", "peer_fi_demo", "peer_models"}
 TABLE = {
     "app_soak": "summary ur5:",
     "app_step_cost": "| ur5 |",
+    "classroom": "| students | RTF median |",
     "core_benchmark": "One closed-loop step (Simulation.step)",
     "drag_latency": "| 3 | ",
     "guard_cost": "real-time factor, median (min)",

@@ -14,7 +14,9 @@ The loop:
 * :mod:`~app.session.dispatch`: what each demo command does to the session (one function per command);
 * :mod:`~app.session.session`: the state machine and its invariants (robot, units, parameters);
 * :mod:`~app.session.frame`: the immutable frame, everything the view draws;
-* :mod:`~app.session.loader`: robots and cases loaded off the simulation thread, coalesced.
+* :mod:`~app.session.loader`: robots and cases loaded off the simulation thread, coalesced;
+* :mod:`~app.session.seats`: a classroom's seats (``fi-demo --classroom``): one session per browser tab,
+  found again after a reload, freed after a grace period (injected clock).
 
 What the session holds:
 

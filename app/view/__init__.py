@@ -31,5 +31,10 @@ The 3D scene:
 * :mod:`~app.view.scene`, :mod:`~app.view.robot_view`, :mod:`~app.view.camera`: the scene and its gizmos,
   the robots' meshes (ghosts fading in as they part), the camera framing.
 
+One browser's own view (``fi-demo --classroom``, :mod:`app.classroom`):
+
+* :mod:`~app.view.client_view`: the server-like surface (GUI, scene, camera) of one browser, on which the
+  view above draws unchanged.
+
 ``tests/test_code_shape.py`` checks that this list names every module.
 """

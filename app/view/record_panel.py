@@ -132,7 +132,15 @@ class RecordPanel:
         """Names of the files sent (recordings and scenarios), oldest first."""
         gui = server.gui
         with gui.add_folder("Record and scenarios", expand_by_default=False):
-            self.gui_record = gui.add_button("Record", icon=viser.Icon.PLAYER_RECORD, hint="the 3D scene and the plots")
+            records = getattr(server, "records_scene", True)  # a classroom seat's scene is its browser's only
+            self.gui_record = gui.add_button(
+                "Record",
+                icon=viser.Icon.PLAYER_RECORD,
+                disabled=not records,
+                hint="the 3D scene and the plots"
+                if records
+                else "recording needs the shared scene: fi-demo without --classroom",
+            )
             self.gui_record.on_click(self.on_record)
             self.gui_stop = gui.add_button("Stop and download", icon=viser.Icon.PLAYER_STOP, visible=False)
             self.gui_stop.on_click(self.on_stop)
@@ -147,6 +155,8 @@ class RecordPanel:
 
     # ------------------------------------------------------------------ buttons (viser's thread pool)
     def on_record(self, _: Any) -> None:
+        if not getattr(self.server, "records_scene", True):
+            return  # the button is disabled there; a forged click records nothing
         frame = self.latest()
         self.board.show(frame)  # before the serialiser's snapshot: the board is in the recording from t = 0
         if not self.recorder.start(frame):

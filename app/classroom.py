@@ -1,0 +1,191 @@
+"""``fi-demo --classroom``: every browser tab gets its own session, its own scene and its own panel.
+
+Without the flag every browser views the one shared session (the projector mode, :class:`app.demo.Demo` on
+the server). With it, :class:`Classroom` gives each browser that connects a seat (:mod:`app.session.seats`):
+a runner of its own (its robot, target, gains, ghosts, case, lesson, plots) and a view of its own, a
+:class:`app.demo.Demo` drawn on that browser's ``client.gui`` and ``client.scene`` only
+(:class:`app.view.client_view.ClientView`), so nothing one student does reaches another's page.
+
+The seat's token lives in the browser's storage (``client.local_storage``): a reload, or Wi-Fi that drops
+for up to ``seats.GRACE_SECONDS``, finds the seat as it was (its runner idles meanwhile, its clock
+standing still); a seat whose browser stays away longer is freed and its runner stopped. A second tab of the
+same browser shares that storage: it gets a seat of its own, which a reload does not find again.
+
+Each seat runs its own simulation thread (a moving seat costs about half a core on the 2-core development
+machine: docs/app.md, "Classroom"); stepping the seats of one robot in one batch is issue 19's next step.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import warnings
+from collections.abc import Callable, Mapping
+
+import viser
+
+from app.demo import Demo
+from app.guard import Guard
+from app.session.commands import SetIdle
+from app.session.runner import Runner
+from app.session.seats import ClassFullError, Seat, Seats
+from app.view.client_view import ClientView
+
+logger = logging.getLogger(__name__)
+
+TOKEN_KEY = "fi-demo-seat"
+"""The browser-storage key of a seat's token."""
+TOKEN_TIMEOUT = 10.0
+"""Seconds to wait for a browser to report its stored token (a loaded machine's tab may be slow)."""
+REAP_PERIOD = 1.0
+"""Seconds between two looks for seats whose browser stayed away too long."""
+
+
+class Classroom:
+    """The seats of a classroom server and their views (module docstring).
+
+    Args:
+        server: The viser server (its shared GUI and scene stay empty: each browser gets its own).
+        make_runner: Returns a new seat's runner, set up as the command line asks (not started).
+        robot_choices: Robot dropdown label -> (name or URDF path, ee_link or None).
+        seats: The seats (their capacity, grace period and clock).
+        guard: The server's websocket guard, if any (rate limits of each view's heavy controls).
+    """
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        make_runner: Callable[[], Runner],
+        robot_choices: Mapping[str, tuple[str, str | None]],
+        seats: Seats,
+        guard: Guard | None = None,
+    ) -> None:
+        self.server = server
+        self.make_runner = make_runner
+        self.robot_choices = dict(robot_choices)
+        self.seats = seats
+        self.guard = guard
+        self.robot_name = ""
+        """The robot a seat starts with (for the start-up line)."""
+        self._lock = threading.Lock()  # connects and disconnects run concurrently on viser's pool
+        self._views: dict[int, tuple[Seat, Demo]] = {}
+        self._stop = threading.Event()
+        self._reaper: threading.Thread | None = None
+        # A view may draw one more frame while its browser leaves: viser warns of each such message.
+        warnings.filterwarnings("ignore", message="Queued a .* on a closed connection", category=UserWarning)
+        server.on_client_connect(self.on_client_connect)
+        server.on_client_disconnect(self.on_client_disconnect)
+
+    # ------------------------------------------------------------------ browsers (viser's thread pool)
+    def on_client_connect(self, client: viser.ClientHandle) -> None:
+        """Seat the browser (its own seat back after a reload) and build its view."""
+        token = _stored_token(client)
+        connected = self.server.get_clients()
+        try:
+            seat, how = self.seats.claim(token, client.client_id, alive=lambda cid: cid in connected)
+        except ClassFullError as exc:
+            _say(client, f"{exc}. Reload this page to try again.")
+            return
+        with self._lock:
+            if "runner" not in seat.holds:
+                try:
+                    seat.holds["runner"] = self.make_runner()
+                except Exception as exc:  # the browser is told; the seat is given back at once
+                    logger.exception("classroom: could not set up a seat")
+                    self.seats.leave(client.client_id)
+                    self.seats.release(seat)
+                    _say(client, f"could not set up your session ({type(exc).__name__}: {exc}). Reload to try again.")
+                    return
+                seat.holds["runner"].start()
+            old = [cid for cid, (held, _) in self._views.items() if held is seat]
+            stale = [self._views.pop(cid)[1] for cid in old]
+        for demo in stale:  # the browser this seat had before a reload
+            demo.stop()
+        if how != "second tab":  # keep the first tab's token: its reload finds its seat
+            client.local_storage.set_item(TOKEN_KEY, seat.token)
+        client.gui.set_panel_label(f"fi-demo: student {seat.number}")
+        demo = Demo(ClientView(client), seat.holds["runner"], self.robot_choices, guard=self.guard, owns_runner=False)
+        with self._lock:
+            if client.client_id not in self.server.get_clients():  # it left while its view was built
+                gone = True
+            else:
+                gone = False
+                self._views[client.client_id] = (seat, demo)
+        if gone:
+            self.seats.leave(client.client_id)
+            seat.holds["runner"].submit(SetIdle(True))
+            return
+        demo.start()
+
+    def on_client_disconnect(self, client: viser.ClientHandle) -> None:
+        """Stop the browser's view; its seat waits for it (its runner idles)."""
+        with self._lock:
+            entry = self._views.pop(client.client_id, None)
+        if entry is not None:
+            entry[1].stop()
+        seat = self.seats.leave(client.client_id)
+        if seat is not None and "runner" in seat.holds:
+            seat.holds["runner"].submit(SetIdle(True))
+
+    # ------------------------------------------------------------------ seats that stayed away
+    def reap(self) -> list[Seat]:
+        """Free the seats whose browser stayed away longer than the grace period; returns them."""
+        gone = self.seats.expire()
+        for seat in gone:
+            runner = seat.holds.pop("runner", None)
+            if runner is not None:
+                runner.stop()
+        return gone
+
+    def _reap_loop(self) -> None:
+        while not self._stop.wait(REAP_PERIOD):
+            try:
+                self.reap()
+            except Exception:  # the reaper must outlive one bad seat
+                logger.exception("classroom: could not free a seat")
+
+    def views(self) -> dict[int, Demo]:
+        """Browser id -> its view, now."""
+        with self._lock:
+            return {cid: demo for cid, (_, demo) in self._views.items()}
+
+    # ------------------------------------------------------------------ lifecycle
+    def start(self) -> None:
+        """Start the reaper (the seats' threads start with each browser)."""
+        self._stop.clear()
+        self._reaper = threading.Thread(target=self._reap_loop, name="fi-demo-classroom", daemon=True)
+        self._reaper.start()
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """Stop every view, every seat's runner and the reaper."""
+        self._stop.set()
+        if self._reaper is not None:
+            self._reaper.join(timeout)
+        with self._lock:
+            views, self._views = list(self._views.values()), {}
+        for _, demo in views:
+            demo.stop(timeout)
+        for seat in self.seats.seats():
+            runner = seat.holds.get("runner")
+            if runner is not None:
+                runner.stop(timeout)
+
+    @property
+    def running(self) -> bool:
+        """True while the reaper or any seat's thread is alive."""
+        alive = self._reaper is not None and self._reaper.is_alive()
+        return alive or any(s.holds.get("runner") is not None and s.holds["runner"].running for s in self.seats.seats())
+
+
+def _say(client: viser.ClientHandle, text: str) -> None:
+    """A browser that gets no seat: one line on its otherwise empty panel."""
+    client.gui.set_panel_label("fi-demo")
+    client.gui.add_markdown(f"**fi-demo:** {text}")
+
+
+def _stored_token(client: viser.ClientHandle) -> str | None:
+    """The seat token the browser stored, None if none (or the browser could not say in time)."""
+    try:
+        return client.local_storage.get_item(TOKEN_KEY, timeout=TOKEN_TIMEOUT)
+    except (RuntimeError, TimeoutError):  # blocked storage, a browser that left or never answered: a new seat
+        return None

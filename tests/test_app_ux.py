@@ -87,17 +87,50 @@ def test_the_box_shows_the_value_not_the_exponent(demo):
     assert demo.gui.gui_alpha_box.value == "1" and demo.gui.gui_gamma_box.value == "1e5"
 
 
-def test_partial_or_invalid_text_sends_nothing_and_snaps_back_after_typing(demo):
+def test_partial_text_sends_nothing_and_snaps_back_after_typing(demo):
     applied = demo.runner.process_pending().applied
-    for text in ("1e", "-", "", "abc", "-3", "0"):
+    for text in ("1e", "", "0", "0.", "1e-"):
         demo.gui.gui_gamma_box.value = text
     demo.runner.process_pending()
     assert demo.runner.frame.applied == applied and params(demo).gamma == 1e4  # no command at all
+    demo.gui.bindings.clock.now += log_control.TYPING_GRACE + 1.0
     demo.render_once()
-    assert demo.gui.gui_gamma_box.value == "0"  # being typed in: left alone
+    assert demo.gui.gui_gamma_box.value == "1e-"  # being typed in (a longer grace): left alone
     demo.gui.bindings.clock.now += 10.0
     demo.render_once()
     assert demo.gui.gui_gamma_box.value == "1e4"  # then it shows the value in force
+
+
+@pytest.mark.parametrize("text", ["abc", "-3", "-", "nan", "inf", "1..2", "1e4x"])
+def test_text_that_can_never_be_a_value_is_refused_by_name_and_the_box_snaps_back(demo, text):
+    demo.gui.gui_gamma_box.value = text
+    frame = settle(demo)
+    assert params(demo).gamma == 1e4
+    assert frame.notice == f"rejected: invalid Γ={text!r}: expected {log_control.EXPECTED}"
+    assert demo.gui.gui_gamma_box.value == text  # the typing grace first (a slip can still be corrected)
+    demo.gui.bindings.clock.now += log_control.TYPING_GRACE + 0.1  # far less than a partial input's wait
+    demo.render_once()
+    assert demo.gui.gui_gamma_box.value == "1e4"  # what others and late joiners see is the value in force
+
+
+def test_a_valid_entry_clears_the_notice_of_an_earlier_refusal(demo):
+    demo.gui.gui_gamma_box.value = "abc"
+    assert settle(demo).notice.startswith("rejected: invalid Γ")
+    demo.runner.submit(cmd.SetIdle(False))  # the server's own commands leave it
+    assert settle(demo).notice.startswith("rejected: invalid Γ")
+    demo.gui.bindings.clock.now += 10.0
+    type_into(demo, demo.gui.gui_gamma_box, "2e4")
+    frame = settle(demo)
+    assert params(demo).gamma == 2e4 and frame.notice is None
+
+
+@pytest.mark.parametrize(
+    ("text", "partial"),
+    [("", True), ("1", True), ("1e", True), ("1e-", True), ("0.", True), (".5", True), ("2,5", True),
+     ("abc", False), ("-", False), ("-1", False), ("nan", False), ("1e4x", False), ("1..2", False)],
+)  # fmt: skip
+def test_partial_input_is_what_more_typing_can_make_a_number(text, partial):
+    assert log_control.is_partial(text) is partial
 
 
 def test_a_cleared_box_is_not_rewritten_between_slow_keystrokes(demo):

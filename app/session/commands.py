@@ -198,6 +198,19 @@ class SetTimeScale:
     scale: float
 
 
+@dataclass(frozen=True)
+class RefuseTyped:
+    """A value box holds text that no more typing can make a valid value ("abc", "nan", "-1"): the session
+    says so on the status line, naming the box and what it takes (nothing else changes)."""
+
+    control: str
+    """The box's name, e.g. "Γ"."""
+    text: str
+    """What it holds (shortened to 40 characters)."""
+    expected: str
+    """What it takes, e.g. "a positive number such as 1e4, 100000 or 0.5"."""
+
+
 Command = (
     SetTarget
     | ResetTargetToEndEffector
@@ -220,6 +233,7 @@ Command = (
     | RestoreDefaults
     | SetIdle
     | SetTimeScale
+    | RefuseTyped
 )
 
 COALESCE = (SetTarget, SetObstaclePose)

@@ -295,6 +295,11 @@ def set_time_scale(s: Session, c: cmd.SetTimeScale) -> None:
     s.time_scale = check_range("time scale", c.scale, *TIME_SCALE_RANGE)
 
 
+def refuse_typed(s: Session, c: cmd.RefuseTyped) -> None:
+    """Always refuses: the status line names the box, the text and what it takes (``command_table.apply``)."""
+    raise fc.InvalidParameterError(str(c.control), str(c.text)[:40], str(c.expected))
+
+
 HANDLERS: dict[type, Callable[[Session, Any], None]] = {
     cmd.SetTarget: set_target,
     cmd.ResetTargetToEndEffector: reset_target,
@@ -317,6 +322,7 @@ HANDLERS: dict[type, Callable[[Session, Any], None]] = {
     cmd.RestoreDefaults: restore_defaults,
     cmd.SetIdle: set_idle,
     cmd.SetTimeScale: set_time_scale,
+    cmd.RefuseTyped: refuse_typed,
     Loaded: loaded,
 }
 """Command type -> what it does (the teaching commands are in :mod:`app.session.teach_dispatch`; both

@@ -11,8 +11,10 @@ frame only once that frame has applied the command (``frame.applied >= ticket``)
 moved is never reset by a frame that predates the move.
 
 A text box that takes a number (:meth:`Bindings.bind_text`) sends a command for each keystroke that makes a
-number (browsers send every keystroke) and nothing for partial input ("1e"); a frame rewrites it only
-``grace`` seconds after the last keystroke, and only when what it holds is not the value in force.
+number (browsers send every keystroke), nothing for partial input ("1e"), and a refusal for text that no
+more typing can make a number ("abc": the status line names the box); a frame rewrites it only ``grace``
+seconds after the last keystroke (``PARTIAL_INPUT_GRACE`` for partial input), and only when what it holds
+is not the value in force.
 """
 
 from __future__ import annotations
@@ -55,6 +57,10 @@ class Binding:
     """Text boxes: text -> value, or None for partial input (nothing is sent)."""
     format: Callable[[Any], str] | None = None
     """Text boxes: value in force -> text."""
+    partial: Callable[[Any], bool] | None = None
+    """Text boxes: text that does not parse -> whether more typing can still make it a value ("1e")."""
+    refuse: Callable[[Any], Any] | None = None
+    """Text boxes: text that never will -> the command that says so on the status line."""
     grace: float = 0.0
     """Text boxes: seconds after a keystroke during which frames leave the box alone."""
     edited: float = -math.inf
@@ -116,12 +122,16 @@ class Bindings:
         shown: Callable[[Frame], Any],
         format: Callable[[Any], str],
         grace: float,
+        partial: Callable[[Any], bool] = lambda _: True,
+        refuse: Callable[[Any], Any] | None = None,
     ) -> Any:
-        """A text box holding a number: ``to_command(parse(text))`` when it parses, ``format(shown(frame))``
-        when a frame says another value is in force (``grace`` s after the last keystroke)."""
+        """A text box holding a number: ``to_command(parse(text))`` when it parses, ``refuse(text)`` when it
+        does not and ``partial(text)`` says no more typing can make it, ``format(shown(frame))`` when a frame
+        says another value is in force (``grace`` s after the last keystroke; longer for partial input)."""
         binding = Binding(
-            handle, to_command, shown, parse=parse, format=format, grace=float(grace), seen=handle.update_timestamp
-        )
+            handle, to_command, shown, parse=parse, format=format, grace=float(grace), seen=handle.update_timestamp,
+            partial=partial, refuse=refuse,
+        )  # fmt: skip
         self.items.append(binding)
         handle.on_update(functools.partial(self.on_update, binding))
         return handle
@@ -145,9 +155,11 @@ class Bindings:
             value = handle.value
             if binding.parse is not None:
                 binding.edited = self.clock()
-                value = binding.parse(value)
-                if value is None:  # partial input ("1e", "-"): nothing to send yet
-                    return
+                text, value = value, binding.parse(value)
+                if value is None:
+                    if binding.refuse is not None and not binding.partial(text):  # "abc": never a value
+                        binding.ticket = self.submit(binding.refuse(text))
+                    return  # partial input ("1e"): nothing to send yet
             binding.ticket = self.submit(binding.to_command(value))
 
     def on_click(self, binding: Binding, _: Any) -> None:
@@ -172,10 +184,13 @@ class Bindings:
             if wanted is None:
                 continue
             if binding.parse is not None and binding.format is not None:
-                typed = binding.parse(binding.handle.value)
+                text = binding.handle.value
+                typed = binding.parse(text)
                 # A box that holds no number yet ("", "1e") is mid-edit: rewriting it would splice the value
-                # in force into the user's keystrokes ("1e4" + "e5"), so it waits longer than a typed number.
-                grace = binding.grace if typed is not None else max(binding.grace, PARTIAL_INPUT_GRACE)
+                # in force into the user's keystrokes ("1e4" + "e5"), so it waits longer than a typed number
+                # or a refused text ("abc": its notice is shown, and others must not keep seeing it).
+                mid_edit = typed is None and binding.partial(text)
+                grace = max(binding.grace, PARTIAL_INPUT_GRACE) if mid_edit else binding.grace
                 if self.clock() - binding.edited < grace:
                     continue  # being typed in
                 if typed is None or not same(float(typed), float(wanted)):

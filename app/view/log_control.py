@@ -6,15 +6,19 @@ exponent (4 for Γ = 10⁴) and takes one (typing 5 gives Γ = 10⁵; α_f = 1 s
 and a text box of the value, which takes any positive number as typed: ``1e4``, ``100000``, ``0.5``,
 ``2.5e5``. Both send the same command (value in SI) through :class:`app.view.bindings.Bindings`, and
 both show the value in force without echo; the box keeps the user's own spelling while it equals the
-value in force (``100000`` is not rewritten as ``1e5``) and is never rewritten while being typed in.
+value in force (``100000`` is not rewritten as ``1e5``) and is never rewritten while being typed in. Text
+that no more typing can make a positive number ("abc", "nan", "-1") is refused at once on the status line,
+naming the box, and the box shows the value in force again after the typing grace.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
 from typing import Any
 
+from app.session.commands import RefuseTyped
 from app.session.frame import Frame
 from app.view.bindings import Bindings
 from app.view.handlers import pow10
@@ -42,6 +46,18 @@ def parse_value(text: Any) -> float | None:
     except ValueError:
         return None
     return value if math.isfinite(value) and value > 0.0 else None
+
+
+_PREFIX = re.compile(r"\+?(\d*\.?\d*)([eE][+-]?\d*)?")
+"""Text that more typing can still make a positive number: digits, one point, an exponent being typed."""
+EXPECTED = "a positive number such as 1e4, 100000 or 0.5"
+"""What a value box takes (the status line says it when a box holds anything else)."""
+
+
+def is_partial(text: Any) -> bool:
+    """True for text on its way to a positive number ("", "1e", "0.", "1e-"); False for text that no more
+    typing can make one ("abc", "nan", "-1", "1..2"): the box then says so at once."""
+    return _PREFIX.fullmatch(str(text).strip().replace(",", ".").replace("_", "")) is not None
 
 
 def exponent(value: float) -> float:
@@ -88,7 +104,10 @@ class LogControl:
             return None if v is None else (min(max(exponent(v), low), high),)
 
         bindings.bind(self.gui_slider, lambda v: to_command(pow10(_first(v))), slider_shown)
-        bindings.bind_text(self.gui_box, parse_value, to_command, shown, format_value, TYPING_GRACE)
+        bindings.bind_text(
+            self.gui_box, parse_value, to_command, shown, format_value, TYPING_GRACE,
+            partial=is_partial, refuse=lambda text: RefuseTyped(name, str(text)[:40], EXPECTED),
+        )  # fmt: skip
 
     @property
     def disabled(self) -> bool:

@@ -11,34 +11,59 @@ for up to ``seats.GRACE_SECONDS``, finds the seat as it was (its runner idles me
 standing still); a seat whose browser stays away longer is freed and its runner stopped. A second tab of the
 same browser shares that storage: it gets a seat of its own, which a reload does not find again.
 
-Each seat runs its own simulation thread (a moving seat costs about half a core on the 2-core development
-machine: docs/app.md, "Classroom"); stepping the seats of one robot in one batch is issue 19's next step.
+The teacher: the command line prints a link (:func:`teacher_url`) whose page connects its websocket to
+``/teacher/<secret>``; only that page gets a teacher's seat, outside the student cap, with the Teacher folder
+(:class:`app.view.teacher_panel.TeacherPanel`): the class table (:mod:`app.session.class_table`, refreshed
+once a second) and "Send my setup to everyone" (the teacher's scenario, loaded by every student's session).
+
+Each seat runs its own simulation thread (a moving seat costs about half a core or more on the 2-core
+development machine: docs/app.md, "Classroom mode"); stepping the seats of one robot in one batch is issue
+19's next step.
 """
 
 from __future__ import annotations
 
+import hmac
 import logging
+import secrets
 import threading
+import time
 import warnings
 from collections.abc import Callable, Mapping
 
 import viser
 
 from app.demo import Demo
-from app.guard import Guard
+from app.guard import Guard, viser_hooks
+from app.session import class_table, scenario_file
 from app.session.commands import SetIdle
 from app.session.runner import Runner
 from app.session.seats import ClassFullError, Seat, Seats
+from app.session.teach_commands import LoadScenario
 from app.view.client_view import ClientView
+from app.view.teacher_panel import TeacherPanel
 
 logger = logging.getLogger(__name__)
 
 TOKEN_KEY = "fi-demo-seat"
-"""The browser-storage key of a seat's token."""
+"""The browser-storage key of a student seat's token."""
+TEACHER_TOKEN_KEY = "fi-demo-teacher-seat"
+"""The browser-storage key of a teacher seat's token (a teacher may open a student's page too)."""
+TEACHER_PATH = "/teacher/"
+"""The teacher's page connects its websocket to ``TEACHER_PATH + token`` (:func:`teacher_url`)."""
 TOKEN_TIMEOUT = 10.0
 """Seconds to wait for a browser to report its stored token (a loaded machine's tab may be slow)."""
+HANDOVER_WAIT = 5.0
+"""Seconds a browser that brings the token of a seat still held waits for the old connection's end: a
+reconnect (the old websocket dropped, its end not yet seen) gets its seat back; a second tab gets its own."""
 REAP_PERIOD = 1.0
-"""Seconds between two looks for seats whose browser stayed away too long."""
+"""Seconds between two looks for seats whose browser stayed away too long (and refreshes of the class table)."""
+
+
+def teacher_url(page_url: str, token: str) -> str:
+    """The teacher's link: the demo's page, told (viser's ``?websocket=``) to connect to the teacher's path."""
+    socket = page_url.replace("https://", "wss://", 1).replace("http://", "ws://", 1).rstrip("/")
+    return f"{page_url.rstrip('/')}/?websocket={socket}{TEACHER_PATH}{token}"
 
 
 class Classroom:
@@ -50,6 +75,8 @@ class Classroom:
         robot_choices: Robot dropdown label -> (name or URDF path, ee_link or None).
         seats: The seats (their capacity, grace period and clock).
         guard: The server's websocket guard, if any (rate limits of each view's heavy controls).
+        teacher_token: The secret in the teacher's link (default: 128 random bits); a page that connects
+            without it, or with a wrong one, is a student's.
     """
 
     def __init__(
@@ -59,12 +86,15 @@ class Classroom:
         robot_choices: Mapping[str, tuple[str, str | None]],
         seats: Seats,
         guard: Guard | None = None,
+        teacher_token: str | None = None,
     ) -> None:
         self.server = server
         self.make_runner = make_runner
         self.robot_choices = dict(robot_choices)
         self.seats = seats
         self.guard = guard
+        self.teacher_token = teacher_token or secrets.token_urlsafe(16)
+        self._teachers: dict[int, TeacherPanel] = {}
         self.robot_name = ""
         """The robot a seat starts with (for the start-up line)."""
         self._lock = threading.Lock()  # connects and disconnects run concurrently on viser's pool
@@ -79,10 +109,16 @@ class Classroom:
     # ------------------------------------------------------------------ browsers (viser's thread pool)
     def on_client_connect(self, client: viser.ClientHandle) -> None:
         """Seat the browser (its own seat back after a reload) and build its view."""
-        token = _stored_token(client)
+        teacher = self.is_teacher(client)
+        key = TEACHER_TOKEN_KEY if teacher else TOKEN_KEY
+        token = _stored_token(client, key)
+        holder = self.seats.holder(token)
+        deadline = time.monotonic() + HANDOVER_WAIT
+        while holder is not None and holder in self.server.get_clients() and time.monotonic() < deadline:
+            time.sleep(0.05)  # viser's thread pool: a short wait here holds up nothing else
         connected = self.server.get_clients()
         try:
-            seat, how = self.seats.claim(token, client.client_id, alive=lambda cid: cid in connected)
+            seat, how = self.seats.claim(token, client.client_id, alive=lambda cid: cid in connected, teacher=teacher)
         except ClassFullError as exc:
             _say(client, f"{exc}. Reload this page to try again.")
             return
@@ -102,15 +138,18 @@ class Classroom:
         for demo in stale:  # the browser this seat had before a reload
             demo.stop()
         if how != "second tab":  # keep the first tab's token: its reload finds its seat
-            client.local_storage.set_item(TOKEN_KEY, seat.token)
-        client.gui.set_panel_label(f"fi-demo: student {seat.number}")
+            client.local_storage.set_item(key, seat.token)
+        client.gui.set_panel_label("fi-demo: teacher" if teacher else f"fi-demo: student {seat.number}")
         demo = Demo(ClientView(client), seat.holds["runner"], self.robot_choices, guard=self.guard, owns_runner=False)
+        panel = TeacherPanel(client.gui, lambda: self.push_setup(seat)) if teacher else None
         with self._lock:
             if client.client_id not in self.server.get_clients():  # it left while its view was built
                 gone = True
             else:
                 gone = False
                 self._views[client.client_id] = (seat, demo)
+                if panel is not None:
+                    self._teachers[client.client_id] = panel
         if gone:
             self.seats.leave(client.client_id)
             seat.holds["runner"].submit(SetIdle(True))
@@ -121,11 +160,47 @@ class Classroom:
         """Stop the browser's view; its seat waits for it (its runner idles)."""
         with self._lock:
             entry = self._views.pop(client.client_id, None)
+            self._teachers.pop(client.client_id, None)
         if entry is not None:
             entry[1].stop()
         seat = self.seats.leave(client.client_id)
         if seat is not None and "runner" in seat.holds:
             seat.holds["runner"].submit(SetIdle(True))
+
+    def is_teacher(self, client: viser.ClientHandle) -> bool:
+        """Whether the browser's websocket came to the teacher's path with the right token."""
+        raw = viser_hooks.raw_connection(self.server, client.client_id)
+        path = str(getattr(getattr(raw, "request", None), "path", "") or "")
+        expected = TEACHER_PATH + self.teacher_token
+        return hmac.compare_digest(path.encode("utf-8", "replace"), expected.encode("utf-8"))
+
+    # ------------------------------------------------------------------ the teacher
+    def push_setup(self, teacher: Seat) -> str:
+        """Every student's session set up as the teacher's is now (its scenario); returns what was done."""
+        runner = teacher.holds.get("runner")
+        if runner is None:
+            return "Your session is not set up yet."
+        content = scenario_file.dumps(runner.frame)
+        students = [s for s in self.seats.seats() if not s.teacher and s.holds.get("runner") is not None]
+        for seat in students:
+            seat.holds["runner"].submit(LoadScenario(content))
+        frame = runner.frame
+        return f"Sent to {len(students)} student{'s' if len(students) != 1 else ''}: {frame.robot.name}, " + (
+            f"case {frame.case}" if frame.case else frame.target_source
+        )
+
+    def class_table(self) -> str:
+        """The class table's text now (``app.session.class_table``)."""
+        return class_table.markdown(class_table.rows(self.seats.seats()))
+
+    def refresh_teachers(self) -> None:
+        """Show the class table on every teacher's page."""
+        with self._lock:
+            panels = list(self._teachers.values())
+        if panels:
+            table = self.class_table()
+            for panel in panels:
+                panel.show(table)
 
     # ------------------------------------------------------------------ seats that stayed away
     def reap(self) -> list[Seat]:
@@ -141,8 +216,9 @@ class Classroom:
         while not self._stop.wait(REAP_PERIOD):
             try:
                 self.reap()
+                self.refresh_teachers()
             except Exception:  # the reaper must outlive one bad seat
-                logger.exception("classroom: could not free a seat")
+                logger.exception("classroom: could not free a seat or refresh the class table")
 
     def views(self) -> dict[int, Demo]:
         """Browser id -> its view, now."""
@@ -183,9 +259,9 @@ def _say(client: viser.ClientHandle, text: str) -> None:
     client.gui.add_markdown(f"**fi-demo:** {text}")
 
 
-def _stored_token(client: viser.ClientHandle) -> str | None:
-    """The seat token the browser stored, None if none (or the browser could not say in time)."""
+def _stored_token(client: viser.ClientHandle, key: str) -> str | None:
+    """The seat token the browser stored under ``key``, None if none (or the browser could not say in time)."""
     try:
-        return client.local_storage.get_item(TOKEN_KEY, timeout=TOKEN_TIMEOUT)
+        return client.local_storage.get_item(key, timeout=TOKEN_TIMEOUT)
     except (RuntimeError, TimeoutError):  # blocked storage, a browser that left or never answered: a new seat
         return None

@@ -389,6 +389,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         mode = f" in classroom mode ({args.students} seats, one session per browser tab)" if args.classroom else ""
         for url in urls(args.host, server.get_port()):
             print(f"fi-demo: {demo.robot_name} running{mode}, open {url}", flush=True)
+        if args.classroom:  # the teacher's page: the same address with the secret (keep it off the projector)
+            from app.classroom import teacher_url
+
+            for url in urls(args.host, server.get_port()):
+                print(f"fi-demo: teacher's page (keep this link to yourself): {teacher_url(url, demo.teacher_token)}")
         print("fi-demo: press Ctrl-C to stop", flush=True)
         try:
             signals.wait()

@@ -1,8 +1,10 @@
-"""``fi-demo --classroom`` in a real browser: two students, two sessions; a reload finds its own again.
+"""``fi-demo --classroom`` in a real browser: two students, two sessions; a reload finds its own again; the
+teacher's link opens the teacher's page, whose push reaches both students.
 
-Two browser contexts are two students' devices (each its own storage). A value typed into one page changes
-that student's session only: the other page's box and session keep theirs. The first page reloads and comes
-back to its session, its box showing the value it typed. Every condition is polled with a deadline.
+Browser contexts are devices (each its own storage). A value typed into one student's page changes that
+student's session only: the other page's box and session keep theirs. The first page reloads and comes back
+to its session, its box showing the value it typed. The teacher types a Γ and sends the setup: both students'
+boxes show it. Every condition is polled with a deadline.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from conftest import wait_for
 from test_browser import labelled_input
 
 from app import server
+from app.classroom import teacher_url
 
 pytestmark = pytest.mark.browser
 
@@ -34,7 +37,22 @@ def _open(browser, url: str):
     return page
 
 
+def _type(box, text: str) -> None:
+    """Replace the box's text at once, as a paste does (keystroke by keystroke is ``test_browser.py``'s: here
+    a seat's page sometimes showed the old value again between clearing and the first key)."""
+    box.fill(text, timeout=ACTION_TIMEOUT_MS)
+    box.press("Tab", timeout=ACTION_TIMEOUT_MS)
+
+
+def _seats(room) -> str:
+    """Every seat's number, browser and Γ, and the guard's refusals (a failed poll says what it found)."""
+    seats = [(s.number, s.client_id, _gamma(room, s.number)) for s in room.seats.seats()]
+    boxes = {cid: (demo.gui.gui_gamma_box.value, demo.runner.frame.notice) for cid, demo in room.views().items()}
+    return f"seats {seats}, boxes and notices {boxes}, refused {room.guard.refused}, dropped {room.guard.dropped}"
+
+
 def _gamma(room, number: int) -> float | None:
+    """Γ in force in seat ``number`` (0: the teacher's)."""
     seat = next((s for s in room.seats.seats() if s.number == number), None)
     return None if seat is None else seat.holds["runner"].frame.params.gamma
 
@@ -49,15 +67,11 @@ def test_two_students_keep_their_own_sessions_and_a_reload_finds_its_own(classro
     box1, box2 = labelled_input(first, "Γ ="), labelled_input(second, "Γ =")
     assert box1.input_value(timeout=ACTION_TIMEOUT_MS) == "1e4" == box2.input_value(timeout=ACTION_TIMEOUT_MS)
 
-    box1.fill("", timeout=ACTION_TIMEOUT_MS)
-    box1.press_sequentially("1e5", timeout=ACTION_TIMEOUT_MS)
-    box1.press("Tab", timeout=ACTION_TIMEOUT_MS)
-    assert wait_for(lambda: _gamma(room, 1) == pytest.approx(1e5), 120, every=0.1), _gamma(room, 1)
+    _type(box1, "1e5")
+    assert wait_for(lambda: _gamma(room, 1) == pytest.approx(1e5), 120, every=0.1), _seats(room)
     # the other student's session and page keep theirs (a barrier: a value typed there after it arrives)
-    box2.fill("", timeout=ACTION_TIMEOUT_MS)
-    box2.press_sequentially("2e4", timeout=ACTION_TIMEOUT_MS)
-    box2.press("Tab", timeout=ACTION_TIMEOUT_MS)
-    assert wait_for(lambda: _gamma(room, 2) == pytest.approx(2e4), 120, every=0.1), _gamma(room, 2)
+    _type(box2, "2e4")
+    assert wait_for(lambda: _gamma(room, 2) == pytest.approx(2e4), 120, every=0.1), _seats(room)
     assert _gamma(room, 1) == pytest.approx(1e5)
     assert box1.input_value(timeout=ACTION_TIMEOUT_MS) == "1e5"
 
@@ -70,3 +84,18 @@ def test_two_students_keep_their_own_sessions_and_a_reload_finds_its_own(classro
     )
     assert len(room.seats) == 2 and _gamma(room, 1) == pytest.approx(1e5)
     assert first.get_by_text("student 1").count() >= 1  # the panel's label names the seat
+
+    # The teacher's link: the teacher's own seat and folder; "Send my setup to everyone" reaches both pages.
+    teacher = _open(chromium, teacher_url(url, room.teacher_token))
+    teacher.get_by_role("button", name="Send my setup to everyone").wait_for(timeout=ACTION_TIMEOUT_MS)
+    assert sum(s.teacher for s in room.seats.seats()) == 1 and len(room.seats) == 3
+    box = labelled_input(teacher, "Γ =")
+    _type(box, "3e5")
+    assert wait_for(lambda: _gamma(room, 0) == pytest.approx(3e5), 120, every=0.1), _seats(room)
+    teacher.get_by_role("button", name="Send my setup to everyone").click(timeout=ACTION_TIMEOUT_MS)
+    for page in (first, second):
+        b = labelled_input(page, "Γ =")
+        shows = lambda b=b: b.input_value(timeout=ACTION_TIMEOUT_MS) == "3e5"  # noqa: E731
+        assert wait_for(shows, 120, every=0.2), (b.input_value(timeout=ACTION_TIMEOUT_MS), _seats(room))
+    assert _gamma(room, 1) == pytest.approx(3e5) and _gamma(room, 2) == pytest.approx(3e5)
+    teacher.get_by_text("Sent to 2 students").first.wait_for(timeout=ACTION_TIMEOUT_MS)

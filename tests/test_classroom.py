@@ -15,6 +15,7 @@ import pytest
 from app import server as app_server
 from app.guard.viser_hooks import gui_uuid
 from app.session.seats import GRACE_SECONDS, ClassFullError, Seats
+from app.view.teacher_panel import NOTHING_SENT, TABLE_PENDING
 from fi_core import InvalidParameterError
 from tests.fake_clock import FakeClock
 from tests.ws_client import WsClient, wait_until
@@ -77,8 +78,8 @@ def test_a_bad_capacity_is_refused_by_name(capacity):
 class Student:
     """A raw websocket client that answers the seat-token request as a browser with ``stored`` would."""
 
-    def __init__(self, port: int, stored: str | None = None) -> None:
-        self.ws = WsClient(port, f"http://127.0.0.1:{port}").handshake()
+    def __init__(self, port: int, stored: str | None = None, path: str = "") -> None:
+        self.ws = WsClient(port, f"http://127.0.0.1:{port}", path=path).handshake()
         request = self.ws.wait_for(lambda m: m["type"] == "LocalStorageGetItemRequestMessage", timeout=60)
         self.ws.send(
             {
@@ -97,6 +98,33 @@ class Student:
     def markdown(self) -> list[str]:
         self.ws.pump(0.05)
         return [m["props"]["_markdown"] for m in self.ws.messages if m["type"] == "GuiMarkdownMessage"]
+
+    def labels(self) -> set[str]:
+        """Labels of every widget and folder the page was sent, and its panel label."""
+        self.ws.pump(0.05)
+        found = {m["props"].get("label") for m in self.ws.messages if isinstance(m.get("props"), dict)}
+        found |= {m.get("label") for m in self.ws.messages if m["type"] == "SetGuiPanelLabelMessage"}
+        return {label for label in found if label}
+
+    def uuid_of(self, label: str) -> str:
+        """The widget labelled ``label`` on this page."""
+        message = self.ws.wait_for(lambda m: isinstance(m.get("props"), dict) and m["props"].get("label") == label)
+        return message["uuid"]
+
+    def latest_markdown(self, first: str) -> str:
+        """The content now of the markdown widget that was sent with ``first``."""
+        self.ws.pump(0.05)
+        uuid = next(
+            m["uuid"]
+            for m in self.ws.messages
+            if m["type"] == "GuiMarkdownMessage" and m["props"]["_markdown"] == first
+        )
+        texts = [first] + [
+            m["updates"]["_markdown"]
+            for m in self.ws.messages
+            if m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid and "_markdown" in m["updates"]
+        ]
+        return texts[-1]
 
 
 @pytest.fixture
@@ -187,6 +215,67 @@ def test_a_reload_comes_back_to_the_same_session(classroom):
     back.ws.close()
 
 
+def _teacher(server, room) -> Student:
+    return Student(server.get_port(), path="/teacher/" + room.teacher_token)
+
+
+def test_only_the_teachers_link_opens_the_teacher_page_and_the_teacher_always_gets_in():
+    args = app_server.build_parser().parse_args(["--classroom", "--port", "0", "--scenario", "drag", "--students", "1"])
+    server, room = app_server.start(args)
+    try:
+        Student(server.get_port())
+        _seated(room, 1)  # the class is full now
+        for path in ("/teacher/" + "A" * 22, "/teacher/", "/teacher/" + room.teacher_token + "x", "/Teacher"):
+            guess = Student(server.get_port(), path=path)  # a guessed or missing token is a student's page
+            wait_until(lambda g=guess: any("the class is full" in t for t in g.markdown()), what=f"{path}: full")
+            assert "Teacher" not in guess.labels()
+        teacher = _teacher(server, room)
+        wait_until(lambda: "Send my setup to everyone" in teacher.labels(), what="the teacher's folder")
+        assert {"Teacher", "fi-demo: teacher"} <= teacher.labels()
+        _seated(room, 2)
+        assert sorted(s.teacher for s in room.seats.seats()) == [False, True]
+    finally:
+        room.stop()
+        server.stop()
+
+
+def test_the_teacher_sends_their_setup_to_everyone_and_reads_the_class_table(classroom):
+    server, room = classroom
+    alice, bob = Student(server.get_port()), Student(server.get_port())
+    _seated(room, 2)
+    teacher = _teacher(server, room)
+    views = _seated(room, 3)
+    mine = next(v for v in views if v.runner is next(s for s in room.seats.seats() if s.teacher).holds["runner"])
+    teacher.ws.send({"type": "GuiUpdateMessage", "uuid": teacher.uuid_of("Γ ="), "updates": {"value": "3e5"}})
+    wait_until(lambda: mine.runner.frame.params.gamma == 3e5, what="the teacher's own Γ")
+    teacher.ws.send(
+        {"type": "GuiUpdateMessage", "uuid": teacher.uuid_of("Send my setup to everyone"), "updates": {"value": True}}
+    )
+    students = [s.holds["runner"] for s in room.seats.seats() if not s.teacher]
+    wait_until(lambda: all(r.frame.params.gamma == 3e5 for r in students), timeout=120, what="every student's Γ")
+    wait_until(lambda: teacher.latest_markdown(NOTHING_SENT).startswith("Sent to 2 students: ur5"), what="the result")
+    for runner in students:  # each keeps working in its own session afterwards
+        assert runner is not mine.runner
+    alice.ws.pump(0.05)
+    bob.ws.pump(0.05)
+
+    def table_matches() -> bool:
+        text = teacher.latest_markdown(TABLE_PENDING)
+        lines = [line for line in text.splitlines() if line.startswith("| 1") or line.startswith("| 2")]
+        if len(lines) != 2:
+            return False
+        for line, runner in zip(lines, students, strict=True):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            d = runner.frame.arms["main"].diagnostics
+            if d is None or cells[1] != "ur5" or float(cells[3]) != pytest.approx(3e5):
+                return False
+            if float(cells[5]) != pytest.approx(d.sigma_min, rel=2e-3):  # the arm rests: σ_min is steady
+                return False
+        return True
+
+    wait_until(table_matches, timeout=120, what="the class table shows the students' sessions")
+
+
 def test_a_full_class_says_so_and_leaves_the_others_alone():
     args = app_server.build_parser().parse_args(["--classroom", "--port", "0", "--scenario", "drag", "--students", "1"])
     server, room = app_server.start(args)
@@ -244,3 +333,34 @@ def test_the_cli_refuses_a_bad_student_count_in_one_line(value):
     assert result.returncode == 2, result
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "students" in lines[0] and "1 to 60" in lines[0], result.stderr
+
+
+def test_the_real_cli_prints_a_teacher_link_that_opens_the_teacher_page():
+    import re
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "--classroom", "--port", "0", "--scenario", "drag", "--ghosts", "none"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        lines = []
+        while not any("teacher's page" in line for line in lines):
+            line = proc.stdout.readline()
+            assert line, f"the CLI ended before printing the teacher's link: {lines}"
+            lines.append(line)
+        assert any("classroom mode (8 seats" in line for line in lines), lines
+        link = re.search(
+            r"(http://127\.0\.0\.1:(\d+))/\?websocket=ws://127\.0\.0\.1:\2(/teacher/[\w-]{22})$", lines[-1]
+        )
+        assert link is not None, lines[-1]
+        port, path = int(link.group(2)), link.group(3)
+        teacher = Student(port, path=path)
+        wait_until(lambda: "Send my setup to everyone" in teacher.labels(), what="the teacher's folder")
+        student = Student(port)  # the address without the link: a student's page
+        wait_until(lambda: any(label.startswith("fi-demo: student") for label in student.labels()), what="a seat")
+        assert "Teacher" not in student.labels()
+    finally:
+        proc.terminate()
+        proc.wait(30)

@@ -61,13 +61,16 @@ class WsClient:
         origin: The ``Origin`` header, or None to send none (a script).
         source: The local address to connect from (e.g. ``127.0.0.2``: another peer address on loopback).
         host: The server's address to connect to.
+        path: The websocket's path (the teacher's page in classroom mode connects to ``/teacher/<secret>``).
     """
 
-    def __init__(self, port: int, origin: str | None = None, source: str | None = None, host: str = "127.0.0.1"):
+    def __init__(
+        self, port: int, origin: str | None = None, source: str | None = None, host: str = "127.0.0.1", path: str = ""
+    ):
         self.messages: list[dict[str, Any]] = []
         self.closed = False
         self.ws = websockets.sync.client.connect(
-            f"ws://{host}:{port}",
+            f"ws://{host}:{port}{path}",
             origin=None if origin is None else Origin(origin),
             subprotocols=[SUBPROTOCOL],
             max_size=None,

@@ -16,7 +16,8 @@ The loop:
 * :mod:`~app.session.frame`: the immutable frame, everything the view draws;
 * :mod:`~app.session.loader`: robots and cases loaded off the simulation thread, coalesced;
 * :mod:`~app.session.seats`: a classroom's seats (``fi-demo --classroom``): one session per browser tab,
-  found again after a reload, freed after a grace period (injected clock).
+  found again after a reload, freed after a grace period (injected clock); the teacher's outside the cap;
+* :mod:`~app.session.class_table`: the teacher's class table, one row per student seat from its frame.
 
 What the session holds:
 

@@ -39,6 +39,8 @@ class Seat:
     """The browser connected to it now, None while it is away."""
     left_at: float | None = None
     """When its browser left (the seats' clock), None while connected."""
+    teacher: bool = False
+    """The teacher's seat: outside the capacity (the teacher always gets in) and out of the class table."""
     holds: dict[str, Any] = field(default_factory=dict)
     """The caller's: e.g. the seat's runner and its view."""
 
@@ -80,19 +82,27 @@ class Seats:
             return sorted(self._seats.values(), key=lambda s: s.number)
 
     def claim(
-        self, token: str | None, client_id: int, alive: Callable[[int], bool] = lambda _: True
+        self,
+        token: str | None,
+        client_id: int,
+        alive: Callable[[int], bool] = lambda _: True,
+        teacher: bool = False,
     ) -> tuple[Seat, str]:
         """The seat of the browser ``client_id`` that brought ``token``; returns ``(seat, how)``.
 
         ``how`` is "returning" (the seat of ``token``, whose browser had left), "second tab" (a new seat: the
         seat of ``token`` is held by a browser still connected) or "new". ``alive(client_id)`` says whether a
-        browser is still connected: a reload may connect before the old connection's end is reported.
+        browser is still connected: a reload may connect before the old connection's end is reported. A
+        teacher's seat (``teacher``) is never refused for capacity, and a student's token never finds it (nor
+        the reverse).
 
         Raises:
-            ClassFullError: a new seat is needed and all ``capacity`` are taken.
+            ClassFullError: a new student seat is needed and all ``capacity`` are taken.
         """
         with self._lock:
             seat = self._seats.get(token) if isinstance(token, str) and TOKEN_PATTERN.fullmatch(token) else None
+            if seat is not None and seat.teacher != teacher:
+                seat = None
             if seat is not None and not self._expired(seat):
                 if seat.client_id is None or not alive(seat.client_id):
                     seat.client_id, seat.left_at = client_id, None
@@ -100,7 +110,7 @@ class Seats:
                 how = "second tab"
             else:
                 how = "new"
-            if len(self._seats) >= self.capacity:
+            if not teacher and sum(not s.teacher for s in self._seats.values()) >= self.capacity:
                 raise ClassFullError(
                     f"the class is full: all {self.capacity} seats are taken (a seat is freed "
                     f"{self.grace:.0f} s after its browser leaves; the teacher can restart fi-demo with a larger "
@@ -109,10 +119,17 @@ class Seats:
             fresh = self._new_token()
             while fresh in self._seats:
                 fresh = self._new_token()
-            self._numbers += 1
-            seat = Seat(token=fresh, number=self._numbers, client_id=client_id)
+            if not teacher:
+                self._numbers += 1
+            seat = Seat(token=fresh, number=0 if teacher else self._numbers, client_id=client_id, teacher=teacher)
             self._seats[fresh] = seat
             return seat, how
+
+    def holder(self, token: str | None) -> int | None:
+        """The browser connected to the seat of ``token`` now, or None (no such seat, or nobody on it)."""
+        with self._lock:
+            seat = self._seats.get(token) if isinstance(token, str) else None
+            return None if seat is None else seat.client_id
 
     def leave(self, client_id: int) -> Seat | None:
         """The browser ``client_id`` left: its seat (None if it had none) waits ``grace`` seconds for it."""

@@ -34,7 +34,8 @@ The 3D scene:
 One browser's own view (``fi-demo --classroom``, :mod:`app.classroom`):
 
 * :mod:`~app.view.client_view`: the server-like surface (GUI, scene, camera) of one browser, on which the
-  view above draws unchanged.
+  view above draws unchanged;
+* :mod:`~app.view.teacher_panel`: the teacher's folder (the class table, "Send my setup to everyone").
 
 ``tests/test_code_shape.py`` checks that this list names every module.
 """

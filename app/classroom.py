@@ -100,6 +100,8 @@ class Classroom:
         self._lock = threading.Lock()  # connects and disconnects run concurrently on viser's pool
         self._views: dict[int, tuple[Seat, Demo]] = {}
         self._stop = threading.Event()
+        self._closed = False
+        """Set by :meth:`stop`: a connection still being seated then gets nothing."""
         self._reaper: threading.Thread | None = None
         # A view may draw one more frame while its browser leaves: viser warns of each such message.
         warnings.filterwarnings("ignore", message="Queued a .* on a closed connection", category=UserWarning)
@@ -109,6 +111,8 @@ class Classroom:
     # ------------------------------------------------------------------ browsers (viser's thread pool)
     def on_client_connect(self, client: viser.ClientHandle) -> None:
         """Seat the browser (its own seat back after a reload) and build its view."""
+        if self._closed:
+            return
         teacher = self.is_teacher(client)
         key = TEACHER_TOKEN_KEY if teacher else TOKEN_KEY
         token = _stored_token(client, key)
@@ -122,39 +126,47 @@ class Classroom:
         except ClassFullError as exc:
             _say(client, f"{exc}. Reload this page to try again.")
             return
+        runner = self._runner_of(seat, client)
+        if runner is None:
+            return
+        if how != "second tab":  # keep the first tab's token: its reload finds its seat
+            client.local_storage.set_item(key, seat.token)
+        client.gui.set_panel_label("fi-demo: teacher" if teacher else f"fi-demo: student {seat.number}")
+        demo = Demo(ClientView(client), runner, self.robot_choices, guard=self.guard, owns_runner=False)
+        panel = TeacherPanel(client.gui, lambda: self.push_setup(seat)) if teacher else None
         with self._lock:
-            if "runner" not in seat.holds:
+            # Still wanted: not stopped, the browser still here, the seat not freed while the view was built.
+            here = not self._closed and client.client_id in self.server.get_clients()
+            if here and seat.holds.get("runner") is runner:
+                self._views[client.client_id] = (seat, demo)
+                if panel is not None:
+                    self._teachers[client.client_id] = panel
+                demo.start()  # under the lock: a disconnect from now on finds the view and stops it
+                return
+        self.seats.leave(client.client_id)
+        runner.submit(SetIdle(True))
+
+    def _runner_of(self, seat: Seat, client: viser.ClientHandle) -> Runner | None:
+        """The seat's runner (made and started for a new seat), with the view of its previous browser stopped;
+        None when it cannot be set up (the browser is told why, the seat given back) or the class has ended."""
+        with self._lock:
+            if self._closed:
+                return None
+            runner = seat.holds.get("runner")
+            if runner is None:
                 try:
-                    seat.holds["runner"] = self.make_runner()
+                    runner = seat.holds["runner"] = self.make_runner()
                 except Exception as exc:  # the browser is told; the seat is given back at once
                     logger.exception("classroom: could not set up a seat")
                     self.seats.leave(client.client_id)
                     self.seats.release(seat)
                     _say(client, f"could not set up your session ({type(exc).__name__}: {exc}). Reload to try again.")
-                    return
-                seat.holds["runner"].start()
-            old = [cid for cid, (held, _) in self._views.items() if held is seat]
-            stale = [self._views.pop(cid)[1] for cid in old]
+                    return None
+                runner.start()
+            stale = [self._views.pop(cid)[1] for cid, (held, _) in list(self._views.items()) if held is seat]
         for demo in stale:  # the browser this seat had before a reload
             demo.stop()
-        if how != "second tab":  # keep the first tab's token: its reload finds its seat
-            client.local_storage.set_item(key, seat.token)
-        client.gui.set_panel_label("fi-demo: teacher" if teacher else f"fi-demo: student {seat.number}")
-        demo = Demo(ClientView(client), seat.holds["runner"], self.robot_choices, guard=self.guard, owns_runner=False)
-        panel = TeacherPanel(client.gui, lambda: self.push_setup(seat)) if teacher else None
-        with self._lock:
-            if client.client_id not in self.server.get_clients():  # it left while its view was built
-                gone = True
-            else:
-                gone = False
-                self._views[client.client_id] = (seat, demo)
-                if panel is not None:
-                    self._teachers[client.client_id] = panel
-        if gone:
-            self.seats.leave(client.client_id)
-            seat.holds["runner"].submit(SetIdle(True))
-            return
-        demo.start()
+        return runner
 
     def on_client_disconnect(self, client: viser.ClientHandle) -> None:
         """Stop the browser's view; its seat waits for it (its runner idles)."""
@@ -234,6 +246,8 @@ class Classroom:
 
     def stop(self, timeout: float = 5.0) -> None:
         """Stop every view, every seat's runner and the reaper."""
+        with self._lock:
+            self._closed = True
         self._stop.set()
         if self._reaper is not None:
             self._reaper.join(timeout)

@@ -3,8 +3,9 @@ teacher's link opens the teacher's page, whose push reaches both students.
 
 Browser contexts are devices (each its own storage). A value typed into one student's page changes that
 student's session only: the other page's box and session keep theirs. The first page reloads and comes back
-to its session, its box showing the value it typed. The teacher types a Γ and sends the setup: both students'
-boxes show it. Every condition is polled with a deadline.
+to its session, its box showing the value it typed. The second student leaves; the teacher types a Γ and
+sends the setup: both students' sessions take it, and the open page's box shows it. Every condition is polled
+with a deadline.
 """
 
 from __future__ import annotations
@@ -85,7 +86,11 @@ def test_two_students_keep_their_own_sessions_and_a_reload_finds_its_own(classro
     assert len(room.seats) == 2 and _gamma(room, 1) == pytest.approx(1e5)
     assert first.get_by_text("student 1").count() >= 1  # the panel's label names the seat
 
-    # The teacher's link: the teacher's own seat and folder; "Send my setup to everyone" reaches both pages.
+    # The teacher's link: the teacher's own seat and folder; "Send my setup to everyone" reaches both students:
+    # the one whose page is open, and the one who left a moment ago (a seat waits for its browser). Two pages
+    # drawing at once are enough for software WebGL on a loaded 2-core machine.
+    second.context.close()
+    assert wait_for(lambda: len(room.views()) == 1, 120, every=0.1), _seats(room)
     teacher = _open(chromium, teacher_url(url, room.teacher_token))
     teacher.get_by_role("button", name="Send my setup to everyone").wait_for(timeout=ACTION_TIMEOUT_MS)
     assert sum(s.teacher for s in room.seats.seats()) == 1 and len(room.seats) == 3
@@ -93,9 +98,8 @@ def test_two_students_keep_their_own_sessions_and_a_reload_finds_its_own(classro
     _type(box, "3e5")
     assert wait_for(lambda: _gamma(room, 0) == pytest.approx(3e5), 120, every=0.1), _seats(room)
     teacher.get_by_role("button", name="Send my setup to everyone").click(timeout=ACTION_TIMEOUT_MS)
-    for page in (first, second):
-        b = labelled_input(page, "Γ =")
-        shows = lambda b=b: b.input_value(timeout=ACTION_TIMEOUT_MS) == "3e5"  # noqa: E731
-        assert wait_for(shows, 120, every=0.2), (b.input_value(timeout=ACTION_TIMEOUT_MS), _seats(room))
-    assert _gamma(room, 1) == pytest.approx(3e5) and _gamma(room, 2) == pytest.approx(3e5)
+    assert wait_for(lambda: _gamma(room, 1) == _gamma(room, 2) == pytest.approx(3e5), 120, every=0.1), _seats(room)
+    box1 = labelled_input(first, "Γ =")
+    shows = lambda: box1.input_value(timeout=ACTION_TIMEOUT_MS) == "3e5"  # noqa: E731
+    assert wait_for(shows, 120, every=0.2), (box1.input_value(timeout=ACTION_TIMEOUT_MS), _seats(room))
     teacher.get_by_text("Sent to 2 students").first.wait_for(timeout=ACTION_TIMEOUT_MS)

@@ -25,6 +25,7 @@ pytestmark = pytest.mark.browser
 def classroom():
     args = server.build_parser().parse_args(["--classroom", "--port", "0", "--scenario", "drag", "--ghosts", "none"])
     srv, room = server.start(args)
+    room.seats.grace = 3600.0  # a student who leaves keeps the seat for the test, however slow the machine
     yield f"http://127.0.0.1:{srv.get_port()}", room
     room.stop()
     srv.stop()

@@ -260,12 +260,6 @@ class Classroom:
             if runner is not None:
                 runner.stop(timeout)
 
-    @property
-    def running(self) -> bool:
-        """True while the reaper or any seat's thread is alive."""
-        alive = self._reaper is not None and self._reaper.is_alive()
-        return alive or any(s.holds.get("runner") is not None and s.holds["runner"].running for s in self.seats.seats())
-
 
 def _say(client: viser.ClientHandle, text: str) -> None:
     """A browser that gets no seat: one line on its otherwise empty panel."""

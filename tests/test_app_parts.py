@@ -30,9 +30,36 @@ def test_ring_buffer_keeps_the_latest_rows_in_order():
     np.testing.assert_array_equal(buf.last()[:, 0], [7, 8, 9, 10, 11])
     np.testing.assert_array_equal(buf.last(2)[:, 1], [100.0, 110.0])
     np.testing.assert_array_equal(buf.last(every=2)[:, 0], [7, 9, 11])  # anchored on the newest row
-    view_end = buf.end
     buf.clear()
-    assert len(buf) == 0 and buf.last(end=view_end).shape == (0, 2)  # a view never sees cleared rows
+    assert len(buf) == 0 and buf.last().shape == (0, 2)
+
+
+@pytest.mark.parametrize("capacity", [1, 5, 256, 300, 1000])
+def test_a_buffer_keeps_exactly_its_latest_rows_across_its_blocks(capacity):
+    buf = RingBuffer(("t", "x"), capacity=capacity)
+    for i in range(3 * capacity + 7):
+        buf.append(np.array([i, -i]))
+        kept = min(i + 1, capacity)
+        if i % 97 == 0 or i > 3 * capacity:
+            np.testing.assert_array_equal(buf.last()[:, 0], np.arange(i + 1 - kept, i + 1))
+    total, k = 3 * capacity + 7, min(3, capacity)
+    expected = -np.arange(total - k, total)[::-1][::2][::-1]  # decimation anchored on the newest row
+    np.testing.assert_array_equal(buf.last(3, every=2)[:, 1], expected)
+
+
+def test_a_view_keeps_its_rows_after_a_clear_and_after_the_buffer_moved_on():
+    """Issue 19: a frame is immutable in fact; its history is not a window on live buffers."""
+    buf = RingBuffer(("t", "x"), capacity=300)
+    for i in range(400):
+        buf.append(np.array([i, 2.0 * i]))
+    view = buf.snapshot()
+    before = view.last()
+    buf.clear()  # a Reset
+    for _ in range(1000):  # and the buffer fills again, past its capacity, several times over its blocks
+        buf.append(np.array([-1.0, -1.0]))
+    np.testing.assert_array_equal(view.last(), before)
+    np.testing.assert_array_equal(before[:, 0], np.arange(100, 400))
+    assert len(view) == 300 and view.last(2, every=1)[:, 1].tolist() == [796.0, 798.0]
 
 
 ARMS = ("main", "dls", "pinv")
@@ -278,3 +305,15 @@ def test_method_handler_maps_every_label(runner, label, method, law):
     if method == "fi":
         assert runner.session.params.law == law
     assert handlers.method_choice(method, law) == label
+
+
+def test_an_old_frame_keeps_its_history_after_a_reset(runner):
+    """Issue 19: ``Frame`` is immutable in fact: a Reset (which clears the plots) leaves a published frame's rows."""
+    frame = runner.advance(200)
+    rows = {name: buf.last() for name, buf in frame.history.buffers.items()}
+    assert [len(rows[a]) for a in ARMS] == [20, 20, 20]  # (the FI ghost of an FI arm never runs)
+    runner.submit(cmd.Reset())
+    later = runner.advance(400)
+    assert len(later.history.buffers["main"].last()) < 41  # the live history did start again
+    for name, buf in frame.history.buffers.items():
+        np.testing.assert_array_equal(buf.last(), rows[name])

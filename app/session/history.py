@@ -1,10 +1,11 @@
 """Bounded time series of the run: ring buffers for the live plots, the trails and the CSV export.
 
-Everything is preallocated, so memory stays flat however long the demo runs. The simulation thread
-appends; the view reads through a :class:`HistoryView` that a published frame carries: it sees exactly the
-rows recorded up to that frame (never a later one, never one of another robot, whose history is another
-object), as copies. A lock per buffer makes each append and each read atomic (a row is never seen half
-written). Times in a history always increase (``app.session.recorder`` keeps the clock running).
+Memory is bounded: a buffer holds at most ``capacity`` rows and one block more, however long the demo
+runs. The simulation thread appends; the view reads through a :class:`HistoryView` that a published frame
+carries: it sees exactly the rows recorded up to that frame (never a later one, never one of another robot,
+whose history is another object), as copies, and keeps them after a Reset clears the buffers (rows are
+written once, in blocks, and never overwritten). A lock per buffer makes each append and each snapshot
+atomic. Times in a history always increase (``app.session.recorder`` keeps the clock running).
 """
 
 from __future__ import annotations
@@ -17,13 +18,21 @@ import numpy as np
 
 from fi_core import InvalidParameterError
 
+CHUNK_ROWS = 256
+"""Rows per block of a buffer: a block's rows are written once and never again, so a published view of them
+(a frame's history) stays as it was whatever the session records or clears afterwards."""
+
 
 class RingBuffer:
-    """The latest ``capacity`` rows of a fixed-width float table.
+    """The latest ``capacity`` rows of a fixed-width float table, in append-only blocks of ``CHUNK_ROWS``.
+
+    A new block is allocated when the last one is full and the oldest is let go once the rest hold
+    ``capacity`` rows; :meth:`clear` starts a new block. Nothing is written twice, so a :class:`BufferView`
+    (:meth:`snapshot`) holds the rows it saw, unchanged, for as long as it lives.
 
     Args:
         columns: Column names (the CSV header).
-        capacity: Rows kept; older rows are overwritten.
+        capacity: Rows kept; older rows are let go.
     """
 
     def __init__(self, columns: Sequence[str], capacity: int) -> None:
@@ -31,17 +40,18 @@ class RingBuffer:
             raise InvalidParameterError("capacity", capacity, "a positive number of rows")
         self.columns: tuple[str, ...] = tuple(columns)
         self._index = {name: i for i, name in enumerate(self.columns)}
-        # Written once now so that every page is resident from the start: RSS does not creep up while the
-        # buffer fills (np.zeros alone maps pages lazily, which looks like a leak for the first minutes).
-        self._data = np.empty((int(capacity), len(self.columns)))
-        self._data.fill(0.0)
+        self.capacity = int(capacity)
+        self._block_rows = min(CHUNK_ROWS, self.capacity)
+        self._blocks = [self._new_block()]
+        self._fill = 0  # rows written in the last block
         self._total = 0  # rows ever appended
         self._start = 0  # the value of _total at the last clear
         self._lock = threading.Lock()
 
-    @property
-    def capacity(self) -> int:
-        return self._data.shape[0]
+    def _new_block(self) -> np.ndarray:
+        block = np.empty((self._block_rows, len(self.columns)))
+        block.fill(0.0)  # its pages resident now, not as rows arrive
+        return block
 
     def __len__(self) -> int:
         return min(self._total - self._start, self.capacity)
@@ -61,32 +71,32 @@ class RingBuffer:
     def append(self, row: np.ndarray) -> None:
         """Append one row of ``len(columns)`` floats."""
         with self._lock:
-            self._data[self._total % self.capacity] = row
+            if self._fill == self._block_rows:
+                self._blocks.append(self._new_block())
+                self._fill = 0
+                held = (len(self._blocks) - 1) * self._block_rows
+                while held - self._block_rows >= self.capacity:  # the oldest block is not needed any more
+                    del self._blocks[0]
+                    held -= self._block_rows
+            self._blocks[-1][self._fill] = row
+            self._fill += 1
             self._total += 1
 
     def clear(self) -> None:
+        """Forget every row (a view taken before keeps its own)."""
         with self._lock:
             self._start = self._total
+            self._blocks, self._fill = [self._new_block()], 0
 
-    def last(self, rows: int | None = None, every: int = 1, end: int | None = None) -> np.ndarray:
-        """(k, width) copy of the latest ``rows`` rows (all by default), oldest first, keeping every ``every``-th.
-
-        Args:
-            rows: Rows wanted (at most what is kept).
-            every: Decimation, anchored on the newest row so that the most recent sample is included.
-            end: Read as if the buffer ended there (a :class:`BufferView`'s end); rows overwritten or
-                cleared since are left out.
-        """
+    def snapshot(self) -> BufferView:
+        """The rows kept now, as an immutable view (later appends and clears do not change it)."""
         with self._lock:
-            stop = self._total if end is None else min(int(end), self._total)
-            first = max(self._start, self._total - self.capacity)
-            n = max(0, stop - first)
-            k = n if rows is None else max(0, min(int(rows), n))
-            idx = np.arange(stop - k, stop) % self.capacity
-            out = self._data[idx]
-        if every > 1 and len(out):
-            out = out[::-1][::every][::-1]
-        return out.copy()
+            return BufferView(self, tuple(self._blocks), self._fill, len(self))
+
+    def last(self, rows: int | None = None, every: int = 1) -> np.ndarray:
+        """(k, width) copy of the latest ``rows`` rows (all by default), oldest first, keeping every ``every``-th
+        (anchored on the newest row, so that the most recent sample is included)."""
+        return self.snapshot().last(rows, every)
 
 
 def run_columns(n_dof: int) -> tuple[str, ...]:
@@ -107,16 +117,38 @@ def run_columns(n_dof: int) -> tuple[str, ...]:
     )  # fmt: skip
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BufferView:
-    """One arm's rows as they were when a frame was published."""
+    """One arm's rows as they were when the view was taken (:meth:`RingBuffer.snapshot`): immutable in fact."""
 
     buffer: RingBuffer
-    end: int
+    blocks: tuple[np.ndarray, ...]
+    """The blocks that held the rows; none of those rows is ever written again."""
+    fill: int
+    """Rows of the last block that belong to the view."""
+    count: int
+    """Rows in the view (the latest ``count`` of the blocks' rows)."""
+
+    def __len__(self) -> int:
+        return self.count
 
     def last(self, rows: int | None = None, every: int = 1) -> np.ndarray:
-        """Like :meth:`RingBuffer.last`, up to this view's end."""
-        return self.buffer.last(rows, every, end=self.end)
+        """Like :meth:`RingBuffer.last`, over this view's rows."""
+        need = self.count if rows is None else max(0, min(int(rows), self.count))
+        parts, stop = [], self.fill
+        for block in reversed(self.blocks):
+            if need <= 0:
+                break
+            take = min(need, stop)
+            parts.append(block[stop - take : stop])
+            need -= take
+            stop = len(block)
+        if not parts:
+            return np.empty((0, len(self.buffer.columns)))
+        out = np.concatenate(parts[::-1]) if len(parts) > 1 else parts[0]
+        if every > 1 and len(out):
+            out = out[::-1][::every][::-1]
+        return out.copy()
 
     def column(self, name: str) -> int:
         return self.buffer.column(name)
@@ -154,6 +186,4 @@ class History:
 
     def view(self, record_period: float) -> HistoryView:
         """An immutable view of the rows recorded so far."""
-        return HistoryView(
-            self.columns, {name: BufferView(buf, buf.end) for name, buf in self.buffers.items()}, record_period
-        )
+        return HistoryView(self.columns, {name: buf.snapshot() for name, buf in self.buffers.items()}, record_period)

@@ -74,6 +74,10 @@ class WsClient:
             origin=None if origin is None else Origin(origin),
             subprotocols=[SUBPROTOCOL],
             max_size=None,
+            # A page the test does not read for a while (it waits on another) must not drop: frames queue
+            # unbounded (a full queue stops the reader, and with it the pongs), and the test sends no pings.
+            max_queue=None,
+            ping_interval=None,
             open_timeout=10,
             **({} if source is None else {"source_address": (source, 0)}),
         )

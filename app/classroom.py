@@ -14,7 +14,10 @@ same browser shares that storage: it gets a seat of its own, which a reload does
 The teacher: the command line prints a link (:func:`teacher_url`) whose page connects its websocket to
 ``/teacher/<secret>``; only that page gets a teacher's seat, outside the student cap, with the Teacher folder
 (:class:`app.view.teacher_panel.TeacherPanel`): the class table (:mod:`app.session.class_table`, refreshed
-once a second) and "Send my setup to everyone" (the teacher's scenario, loaded by every student's session).
+once a second), "Send my setup to everyone" (the teacher's scenario and lesson step, loaded by every
+student's session) and "Spotlight" (one student's arm, drawn in grey on every page by
+:class:`app.view.spotlight.Spotlight`). A student may type a name (:class:`app.view.student_panel.StudentPanel`,
+kept on the seat): the class table and the spotlight show it instead of "student N".
 
 Each seat runs its own simulation thread (a moving seat costs about half a core or more on the 2-core
 development machine: docs/app.md, "Classroom mode"); stepping the seats of one robot in one batch is issue
@@ -37,11 +40,15 @@ from app.demo import Demo
 from app.guard import Guard, viser_hooks
 from app.session import class_table, scenario_file
 from app.session.commands import SetIdle
+from app.session.frame import Frame
 from app.session.runner import Runner
 from app.session.seats import ClassFullError, Seat, Seats
-from app.session.teach_commands import LoadScenario
+from app.session.teach_commands import LoadScenario, SelectLesson
 from app.view.client_view import ClientView
+from app.view.spotlight import Spotlight
+from app.view.student_panel import StudentPanel
 from app.view.teacher_panel import TeacherPanel
+from fi_core import InvalidParameterError
 
 logger = logging.getLogger(__name__)
 
@@ -103,6 +110,9 @@ class Classroom:
         self._closed = False
         """Set by :meth:`stop`: a connection still being seated then gets nothing."""
         self._reaper: threading.Thread | None = None
+        self._spotlit: int | None = None
+        """The seat number of the student in the spotlight, None for nobody."""
+        self.spotlight = Spotlight(self.spotlight_source, self.pages)
         # A view may draw one more frame while its browser leaves: viser warns of each such message.
         warnings.filterwarnings("ignore", message="Queued a .* on a closed connection", category=UserWarning)
         server.on_client_connect(self.on_client_connect)
@@ -132,8 +142,12 @@ class Classroom:
         if how != "second tab":  # keep the first tab's token: its reload finds its seat
             client.local_storage.set_item(key, seat.token)
         client.gui.set_panel_label("fi-demo: teacher" if teacher else f"fi-demo: student {seat.number}")
-        demo = Demo(ClientView(client), runner, self.robot_choices, guard=self.guard, owns_runner=False)
-        panel = TeacherPanel(client.gui, lambda: self.push_setup(seat)) if teacher else None
+        demo = Demo(
+            ClientView(client), runner, self.robot_choices, guard=self.guard, owns_runner=False, budget=seat.token
+        )
+        panel = TeacherPanel(client.gui, lambda: self.push_setup(seat), self.set_spotlight) if teacher else None
+        if not teacher:
+            StudentPanel(client.gui, seat.name, seat.label, lambda text: self.rename(seat, text))
         with self._lock:
             # Still wanted: not stopped, the browser still here, the seat not freed while the view was built.
             here = not self._closed and client.client_id in self.server.get_clients()
@@ -192,14 +206,58 @@ class Classroom:
         runner = teacher.holds.get("runner")
         if runner is None:
             return "Your session is not set up yet."
-        content = scenario_file.dumps(runner.frame)
+        frame = runner.frame
+        content = scenario_file.dumps(frame)
         students = [s for s in self.seats.seats() if not s.teacher and s.holds.get("runner") is not None]
         for seat in students:
             seat.holds["runner"].submit(LoadScenario(content))
-        frame = runner.frame
-        return f"Sent to {len(students)} student{'s' if len(students) != 1 else ''}: {frame.robot.name}, " + (
+            if frame.lesson is not None:  # the Lessons panel shows the teacher's step
+                seat.holds["runner"].submit(SelectLesson(frame.lesson.lesson, frame.lesson.step))
+        sent = f"Sent to {len(students)} student{'s' if len(students) != 1 else ''}: {frame.robot.name}, " + (
             f"case {frame.case}" if frame.case else frame.target_source
         )
+        return sent + (f"; lesson step “{frame.lesson.title}”" if frame.lesson is not None else "")
+
+    def rename(self, seat: Seat, text: str) -> str:
+        """A student typed their name: keep it (``Seats.rename`` validates it); returns how the teacher sees them."""
+        self.seats.rename(seat, text)
+        return seat.label
+
+    def set_spotlight(self, number: int | None) -> str:
+        """Put the student of seat ``number`` in the spotlight on every page (None: nobody); returns what was done.
+
+        Raises:
+            InvalidParameterError: no student has that seat now (names the seats there are).
+        """
+        if number is None:
+            self._spotlit = None
+        else:
+            seat = self._student(number)
+            if seat is None:
+                numbers = ", ".join(str(s.number) for s in self.seats.seats() if not s.teacher) or "none"
+                raise InvalidParameterError("spotlight", number, f"a student's seat number ({numbers})")
+            self._spotlit = number
+        pages = self.spotlight.draw()
+        if number is None:
+            return "Spotlight off."
+        return f"Spotlight on {seat.label}: shown on {pages} page{'s' if pages != 1 else ''}."
+
+    def _student(self, number: int) -> Seat | None:
+        return next((s for s in self.seats.seats() if s.number == number and not s.teacher), None)
+
+    def spotlight_source(self) -> tuple[Frame, str] | None:
+        """The spotlit student's latest frame and label; None for nobody (and once their seat is freed)."""
+        number = self._spotlit
+        seat = None if number is None else self._student(number)
+        runner = None if seat is None else seat.holds.get("runner")
+        if runner is None:
+            return None
+        return runner.frame, seat.label
+
+    def pages(self) -> dict[int, ClientView]:
+        """Browser id -> the page its view draws on, now."""
+        with self._lock:
+            return {cid: demo.server for cid, (_, demo) in self._views.items()}
 
     def class_table(self) -> str:
         """The class table's text now (``app.session.class_table``)."""
@@ -210,9 +268,12 @@ class Classroom:
         with self._lock:
             panels = list(self._teachers.values())
         if panels:
-            table = self.class_table()
+            seats = self.seats.seats()
+            table = class_table.markdown(class_table.rows(seats))
+            students = [(s.number, s.label) for s in seats if not s.teacher]
+            spotlit = self._spotlit if self.spotlight_source() is not None else None
             for panel in panels:
-                panel.show(table)
+                panel.show(table, students, spotlit)
 
     # ------------------------------------------------------------------ seats that stayed away
     def reap(self) -> list[Seat]:
@@ -222,6 +283,8 @@ class Classroom:
             runner = seat.holds.pop("runner", None)
             if runner is not None:
                 runner.stop()
+            if self.guard is not None:
+                self.guard.forget_budgets(seat.token)
         return gone
 
     def _reap_loop(self) -> None:
@@ -243,6 +306,7 @@ class Classroom:
         self._stop.clear()
         self._reaper = threading.Thread(target=self._reap_loop, name="fi-demo-classroom", daemon=True)
         self._reaper.start()
+        self.spotlight.start()
 
     def stop(self, timeout: float = 5.0) -> None:
         """Stop every view, every seat's runner and the reaper."""
@@ -251,6 +315,7 @@ class Classroom:
         self._stop.set()
         if self._reaper is not None:
             self._reaper.join(timeout)
+        self.spotlight.stop(timeout)
         with self._lock:
             views, self._views = list(self._views.values()), {}
         for _, demo in views:

@@ -77,6 +77,8 @@ class Demo:
         owns_runner: :meth:`start` and :meth:`stop` start and stop the runner too; False for a classroom
             seat's view (``app.classroom``), which comes and goes with its browser while the seat's runner
             waits for it.
+        budget: The name under which the guard keeps those rate limits' budgets (a classroom seat's token: a
+            reload's new widgets find what the old ones spent); None: each widget's own.
     """
 
     def __init__(
@@ -87,6 +89,7 @@ class Demo:
         pause_unwatched: bool = True,
         guard: Guard | None = None,
         owns_runner: bool = True,
+        budget: str | None = None,
     ) -> None:
         self.server = server
         self.owns_runner = bool(owns_runner)
@@ -101,12 +104,15 @@ class Demo:
         self.scene = Scene(server, runner.submit)
         self.scene.render(frame)
         self.gui = Panel(server, runner.submit, self.scene, frame)
+        self._limited: list[object] = []
         if guard is not None:
             # A robot switch loads a URDF and its meshes; an export writes the whole run: a client flooding
             # either would slow everyone. A person never clicks these faster.
-            guard.rate_limit(self.gui.gui_robot, per_second=ROBOT_SWITCHES_PER_S, burst=3)
-            guard.rate_limit(self.gui.gui_export, per_second=EXPORTS_PER_S, burst=2)
-            self.gui.teach.rate_limit(guard)  # the atlas, recordings and scenarios
+            robot, export = (None, None) if budget is None else (f"{budget}/robot", f"{budget}/export")
+            guard.rate_limit(self.gui.gui_robot, per_second=ROBOT_SWITCHES_PER_S, burst=3, budget=robot)
+            guard.rate_limit(self.gui.gui_export, per_second=EXPORTS_PER_S, burst=2, budget=export)
+            self._limited = [self.gui.gui_robot, self.gui.gui_export]
+            self._limited += self.gui.teach.rate_limit(guard, budget)  # the atlas, recordings and scenarios
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._last_seq = frame.seq
@@ -235,6 +241,9 @@ class Demo:
             self._thread = None
         if self.owns_runner:
             self.runner.stop(timeout)
+        if self.guard is not None:
+            for handle in self._limited:  # its widgets are gone with it (a classroom view)
+                self.guard.unlimit(handle)
 
     @property
     def robot_name(self) -> str:

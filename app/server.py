@@ -16,7 +16,8 @@ import io
 import logging
 import socket
 import sys
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -201,10 +202,13 @@ def urls(host: str, port: int) -> list[str]:
     return [f"http://{shown}:{port}"]
 
 
-def start(args: argparse.Namespace, *, guarded: bool = True) -> tuple[Any, Any]:
+def start(
+    args: argparse.Namespace, *, guarded: bool = True, clock: Callable[[], float] = time.monotonic
+) -> tuple[Any, Any]:
     """Load the robot, check host and port, build the server and the demo; returns ``(server, demo)`` (started).
 
-    ``guarded=False`` leaves the websocket unguarded (only ``benchmarks/load.py`` does, to measure the guard).
+    ``guarded=False`` leaves the websocket unguarded (only ``benchmarks/load.py`` does, to measure the guard);
+    ``clock`` is the guard's (its rate limits: tests inject a fake one).
 
     Raises:
         DemoError: bad robot or URDF, a host or port that cannot be listened on, bad options.
@@ -223,7 +227,7 @@ def start(args: argparse.Namespace, *, guarded: bool = True) -> tuple[Any, Any]:
     ghosts = parse_ghosts(args.ghosts)
     runner = build_runner(args, model, source, ghosts)  # checks the scenario options before the server starts
     check_listen(args.host, args.port)
-    server, guard = open_server(args.host, args.port, tuple(args.allowed_origins or ()), guarded=guarded)
+    server, guard = open_server(args.host, args.port, tuple(args.allowed_origins or ()), guarded=guarded, clock=clock)
     choices: dict[str, tuple[str, str | None]] = {name: (name, None) for name in robots.available()}
     if args.urdf is not None:
         choices = {f"{model.name} (your URDF)": source, **choices}
@@ -332,7 +336,14 @@ def model_source(args: argparse.Namespace) -> tuple[str, str | None]:
     return str(Path(args.urdf).expanduser().absolute()), args.ee
 
 
-def open_server(host: str, port: int, allowed_origins: tuple[str, ...], *, guarded: bool = True) -> tuple[Any, Any]:
+def open_server(
+    host: str,
+    port: int,
+    allowed_origins: tuple[str, ...],
+    *,
+    guarded: bool = True,
+    clock: Callable[[], float] = time.monotonic,
+) -> tuple[Any, Any]:
     """The ``viser.ViserServer`` on ``host:port`` (checked by :func:`check_listen` first) and its guard.
 
     The websocket guard (:mod:`app.guard`) is installed before any widget exists or any browser connects:
@@ -345,6 +356,7 @@ def open_server(host: str, port: int, allowed_origins: tuple[str, ...], *, guard
         allowed_origins: ``--allow-origin`` values, normalised ``scheme://host[:port]``: browser origins to
             accept besides the server's own.
         guarded: False leaves the websocket unguarded (for the load benchmark's comparison only).
+        clock: The guard's monotonic clock, s (its rate limits).
 
     Returns:
         ``(server, guard)``; ``guard`` is None when not guarded.
@@ -363,7 +375,7 @@ def open_server(host: str, port: int, allowed_origins: tuple[str, ...], *, guard
     if port != 0 and server.get_port() != port:  # lost a race for the port
         server.stop()
         raise DemoError(f"port {port} on {host} is already in use (choose another one with --port)")
-    guard = install_guard(server, allowed_origins=allowed_origins) if guarded else None
+    guard = install_guard(server, allowed_origins=allowed_origins, clock=clock) if guarded else None
     return server, guard
 
 

@@ -103,3 +103,15 @@ def chromium():
             yield browser
         finally:
             browser.close()
+
+
+@pytest.fixture
+def classroom():
+    """A classroom server (``fi-demo --classroom --students 3``) and its classroom; stopped after the test."""
+    from app import server as app_server
+
+    args = app_server.build_parser().parse_args(["--classroom", "--port", "0", "--scenario", "drag", "--students", "3"])
+    server, room = app_server.start(args)
+    yield server, room
+    room.stop()
+    server.stop()

@@ -17,8 +17,9 @@ from app.guard.viser_hooks import gui_uuid
 from app.session.seats import GRACE_SECONDS, ClassFullError, Seats
 from app.view.teacher_panel import NOTHING_SENT, TABLE_PENDING
 from fi_core import InvalidParameterError
+from tests.classroom_pages import Student, gizmo, seated, teacher_page, update
 from tests.fake_clock import FakeClock
-from tests.ws_client import WsClient, wait_until
+from tests.ws_client import wait_until
 
 
 # ---------------------------------------------------------------------- seats (no server)
@@ -75,106 +76,22 @@ def test_a_bad_capacity_is_refused_by_name(capacity):
 
 
 # ---------------------------------------------------------------------- the real server, raw students
-class Student:
-    """A raw websocket client that answers the seat-token request as a browser with ``stored`` would."""
-
-    def __init__(self, port: int, stored: str | None = None, path: str = "") -> None:
-        self.ws = WsClient(port, f"http://127.0.0.1:{port}", path=path).handshake()
-        request = self.ws.wait_for(lambda m: m["type"] == "LocalStorageGetItemRequestMessage", timeout=60)
-        self.ws.send(
-            {
-                "type": "LocalStorageGetItemResponseMessage",
-                "request_uuid": request["request_uuid"],
-                "value": stored,
-                "error": None,
-            }
-        )
-
-    def stored_token(self) -> str:
-        """The token the server asked this browser to keep."""
-        message = self.ws.wait_for(lambda m: m["type"] == "LocalStorageSetItemMessage", timeout=60)
-        return message["value"]
-
-    def markdown(self) -> list[str]:
-        self.ws.pump(0.05)
-        return [m["props"]["_markdown"] for m in self.ws.messages if m["type"] == "GuiMarkdownMessage"]
-
-    def labels(self) -> set[str]:
-        """Labels of every widget and folder the page was sent, and its panel label."""
-        self.ws.pump(0.05)
-        found = {m["props"].get("label") for m in self.ws.messages if isinstance(m.get("props"), dict)}
-        found |= {m.get("label") for m in self.ws.messages if m["type"] == "SetGuiPanelLabelMessage"}
-        return {label for label in found if label}
-
-    def uuid_of(self, label: str) -> str:
-        """The widget labelled ``label`` on this page."""
-        message = self.ws.wait_for(lambda m: isinstance(m.get("props"), dict) and m["props"].get("label") == label)
-        return message["uuid"]
-
-    def latest_markdown(self, first: str) -> str:
-        """The content now of the markdown widget that was sent with ``first``."""
-        self.ws.pump(0.05)
-        uuid = next(
-            m["uuid"]
-            for m in self.ws.messages
-            if m["type"] == "GuiMarkdownMessage" and m["props"]["_markdown"] == first
-        )
-        texts = [first] + [
-            m["updates"]["_markdown"]
-            for m in self.ws.messages
-            if m["type"] == "GuiUpdateMessage" and m["uuid"] == uuid and "_markdown" in m["updates"]
-        ]
-        return texts[-1]
-
-
-@pytest.fixture
-def classroom():
-    args = app_server.build_parser().parse_args(["--classroom", "--port", "0", "--scenario", "drag", "--students", "3"])
-    server, room = app_server.start(args)
-    yield server, room
-    room.stop()
-    server.stop()
-
-
-def _seated(room, count: int) -> list:
-    """The views of ``count`` students, by seat number, once each is built."""
-    wait_until(lambda: len(room.views()) == count, timeout=120, what=f"{count} views built")
-    by_client = room.views()
-    return [by_client[seat.client_id] for seat in room.seats.seats() if seat.client_id in by_client]
-
-
-def _update(handle, value) -> dict:
-    return {"type": "GuiUpdateMessage", "uuid": gui_uuid(handle), "updates": {"value": value}}
-
-
-def _gizmo(student: Student, position) -> dict:
-    """The target gizmo moved, as the browser says it: echoing the scope (owner) its gizmo came with."""
-    added = student.ws.wait_for(lambda m: m["type"] == "TransformControlsMessage" and m["name"] == "/target")
-    return {
-        "type": "TransformControlsUpdateMessage",
-        "name": "/target",
-        "wxyz": [1, 0, 0, 0],
-        "position": position,
-        "owner": added["owner"],
-    }
-
-
 def test_what_one_student_changes_stays_on_that_students_page(classroom):
     server, room = classroom
     port = server.get_port()
     alice, bob = Student(port), Student(port)
-    view_a, view_b = _seated(room, 2)
+    view_a, view_b = seated(room, 2)
     assert view_a.runner is not view_b.runner
     start_b = view_b.runner.frame
     new_target = (start_b.target_position + np.array([0.0, 0.05, -0.05])).tolist()
-    alice.ws.send(_update(view_a.gui.gui_lambda_p, 7.0))
-    alice.ws.send(_gizmo(alice, new_target))
+    alice.ws.send(update(view_a.gui.gui_lambda_p, 7.0))
+    alice.ws.send(gizmo(alice, new_target))
     wait_until(lambda: view_a.runner.frame.params.lambda_p == 7.0, what="alice's lambda_p applied")
     wait_until(
         lambda: np.allclose(view_a.runner.frame.target_position, new_target, atol=1e-9), what="alice's target moved"
     )
     # a barrier on bob's own session: his command after alice's is applied, and nothing of hers reached him
-    bob.ws.send(_update(view_b.gui.gui_lambda_p, 3.0))
+    bob.ws.send(update(view_b.gui.gui_lambda_p, 3.0))
     wait_until(lambda: view_b.runner.frame.params.lambda_p == 3.0, what="bob's lambda_p applied")
     assert np.allclose(view_b.runner.frame.target_position, start_b.target_position, atol=1e-12)
     mine = {gui_uuid(view_a.gui.gui_lambda_p)}
@@ -185,11 +102,11 @@ def test_a_student_cannot_drive_another_students_widgets(classroom):
     server, room = classroom
     port = server.get_port()
     alice, bob = Student(port), Student(port)
-    view_a, view_b = _seated(room, 2)
-    bob.ws.send(_update(view_a.gui.gui_lambda_p, 9.0))  # alice's widget, from bob's socket: never applied
-    bob.ws.send(_update(view_b.gui.gui_lambda_p, 4.0))  # a barrier on bob's own
+    view_a, view_b = seated(room, 2)
+    bob.ws.send(update(view_a.gui.gui_lambda_p, 9.0))  # alice's widget, from bob's socket: never applied
+    bob.ws.send(update(view_b.gui.gui_lambda_p, 4.0))  # a barrier on bob's own
     wait_until(lambda: view_b.runner.frame.params.lambda_p == 4.0, what="bob's barrier applied")
-    alice.ws.send(_update(view_a.gui.gui_lambda_p, 2.0))  # and a barrier on alice's
+    alice.ws.send(update(view_a.gui.gui_lambda_p, 2.0))  # and a barrier on alice's
     wait_until(lambda: view_a.runner.frame.params.lambda_p == 2.0, what="alice's barrier applied")
     assert 9.0 not in {view_a.runner.frame.params.lambda_p, view_b.runner.frame.params.lambda_p}
     assert room.guard.dropped.get("widget", 0) >= 1, room.guard.dropped
@@ -199,15 +116,15 @@ def test_a_reload_comes_back_to_the_same_session(classroom):
     server, room = classroom
     port = server.get_port()
     alice = Student(port)
-    (view,) = _seated(room, 1)
+    (view,) = seated(room, 1)
     token = alice.stored_token()
     runner = view.runner
-    alice.ws.send(_update(view.gui.gui_lambda_p, 6.0))
+    alice.ws.send(update(view.gui.gui_lambda_p, 6.0))
     wait_until(lambda: runner.frame.params.lambda_p == 6.0, what="lambda_p applied")
     alice.ws.close()
     wait_until(lambda: not room.views(), what="the view stopped with its browser")
     back = Student(port, stored=token)
-    (again,) = _seated(room, 1)
+    (again,) = seated(room, 1)
     assert again is not view and again.runner is runner and runner.frame.params.lambda_p == 6.0
     assert len(room.seats) == 1
     # the rebuilt panel shows the value in force
@@ -215,24 +132,20 @@ def test_a_reload_comes_back_to_the_same_session(classroom):
     back.ws.close()
 
 
-def _teacher(server, room) -> Student:
-    return Student(server.get_port(), path="/teacher/" + room.teacher_token)
-
-
 def test_only_the_teachers_link_opens_the_teacher_page_and_the_teacher_always_gets_in():
     args = app_server.build_parser().parse_args(["--classroom", "--port", "0", "--scenario", "drag", "--students", "1"])
     server, room = app_server.start(args)
     try:
         Student(server.get_port())
-        _seated(room, 1)  # the class is full now
+        seated(room, 1)  # the class is full now
         for path in ("/teacher/" + "A" * 22, "/teacher/", "/teacher/" + room.teacher_token + "x", "/Teacher"):
             guess = Student(server.get_port(), path=path)  # a guessed or missing token is a student's page
             wait_until(lambda g=guess: any("the class is full" in t for t in g.markdown()), what=f"{path}: full")
             assert "Teacher" not in guess.labels()
-        teacher = _teacher(server, room)
+        teacher = teacher_page(server, room)
         wait_until(lambda: "Send my setup to everyone" in teacher.labels(), what="the teacher's folder")
         assert {"Teacher", "fi-demo: teacher"} <= teacher.labels()
-        _seated(room, 2)
+        seated(room, 2)
         assert sorted(s.teacher for s in room.seats.seats()) == [False, True]
     finally:
         room.stop()
@@ -242,9 +155,9 @@ def test_only_the_teachers_link_opens_the_teacher_page_and_the_teacher_always_ge
 def test_the_teacher_sends_their_setup_to_everyone_and_reads_the_class_table(classroom):
     server, room = classroom
     alice, bob = Student(server.get_port()), Student(server.get_port())
-    _seated(room, 2)
-    teacher = _teacher(server, room)
-    views = _seated(room, 3)
+    seated(room, 2)
+    teacher = teacher_page(server, room)
+    views = seated(room, 3)
     mine = next(v for v in views if v.runner is next(s for s in room.seats.seats() if s.teacher).holds["runner"])
     teacher.ws.send({"type": "GuiUpdateMessage", "uuid": teacher.uuid_of("Γ ="), "updates": {"value": "3e5"}})
     wait_until(lambda: mine.runner.frame.params.gamma == 3e5, what="the teacher's own Γ")
@@ -267,9 +180,9 @@ def test_the_teacher_sends_their_setup_to_everyone_and_reads_the_class_table(cla
         for line, runner in zip(lines, students, strict=True):
             cells = [c.strip() for c in line.strip("|").split("|")]
             d = runner.frame.arms["main"].diagnostics
-            if d is None or cells[1] != "ur5" or float(cells[3]) != pytest.approx(3e5):
+            if d is None or cells[2] != "ur5" or float(cells[4]) != pytest.approx(3e5):
                 return False
-            if float(cells[5]) != pytest.approx(d.sigma_min, rel=2e-3):  # the arm rests: σ_min is steady
+            if float(cells[6]) != pytest.approx(d.sigma_min, rel=2e-3):  # the arm rests: σ_min is steady
                 return False
         return True
 
@@ -281,7 +194,7 @@ def test_a_full_class_says_so_and_leaves_the_others_alone():
     server, room = app_server.start(args)
     try:
         Student(server.get_port())
-        _seated(room, 1)
+        seated(room, 1)
         late = Student(server.get_port())
         wait_until(lambda: any("the class is full" in text for text in late.markdown()), what="the full notice")
         assert len(room.views()) == 1 and len(room.seats) == 1

@@ -78,6 +78,8 @@ class Guard:
         self._clock = clock
         self._clients: dict[int, ClientState] = {}
         self._widget_limits: dict[str, KeyedBuckets] = {}
+        self._budgets: dict[str, KeyedBuckets] = {}
+        """Named budgets (``rate_limit(..., budget=)``), shared by the widgets of one classroom seat's views."""
         self._notices = KeyedBuckets(RateLimit(per_second=0.2, burst=1.0), clock)
         self._logged: dict[tuple, float] = {}
         self._lock = threading.Lock()
@@ -97,7 +99,7 @@ class Guard:
 
     # -- public API ------------------------------------------------------------------------------------------
 
-    def rate_limit(self, handle: Any, *, per_second: float, burst: float = 1.0) -> None:
+    def rate_limit(self, handle: Any, *, per_second: float, burst: float = 1.0, budget: str | None = None) -> None:
         """Let each peer address use ``handle`` (a button, dropdown, ...) at most ``per_second`` times a second.
 
         The budget is the address's, not the connection's: reconnecting (or opening 40 websockets) gives no
@@ -105,12 +107,32 @@ class Guard:
         and the value in force (e.g. 30 CSV exports or 20 robot switches in 2 s become ``burst`` + the
         sustained rate).
 
+        Args:
+            budget: A name the budget is kept under: the widgets limited under one name share it, per
+                address (a classroom seat's views: a reload's new widgets find the budget its old ones spent).
+                None: the widget's own. The rate and burst are the first registration's.
+
         Raises:
             GuardConfigError: ``per_second`` or ``burst`` is not a finite positive number.
         """
-        self._widget_limits[viser_hooks.gui_uuid(handle)] = KeyedBuckets(
-            RateLimit(per_second=per_second, burst=burst), self._clock
-        )
+        limit = RateLimit(per_second=per_second, burst=burst)
+        with self._lock:
+            if budget is None:
+                buckets = KeyedBuckets(limit, self._clock)
+            else:
+                buckets = self._budgets.setdefault(budget, KeyedBuckets(limit, self._clock))
+            self._widget_limits[viser_hooks.gui_uuid(handle)] = buckets
+
+    def unlimit(self, handle: Any) -> None:
+        """Forget ``handle``'s limit (its view is gone); a named budget it shared stays."""
+        with self._lock:
+            self._widget_limits.pop(viser_hooks.gui_uuid(handle), None)
+
+    def forget_budgets(self, prefix: str) -> None:
+        """Forget the named budgets that start with ``prefix`` (a classroom seat that was freed)."""
+        with self._lock:
+            for name in [n for n in self._budgets if n.startswith(prefix)]:
+                del self._budgets[name]
 
     @property
     def client_count(self) -> int:

@@ -20,6 +20,8 @@ class ClassRow:
 
     student: int
     """The seat's number ("student N")."""
+    name: str
+    """The name the student typed, else "student N" (``Seat.label``: letters, digits, spaces and . - ')."""
     connected: bool
     """The browser is there now (else the seat waits for it)."""
     robot: str
@@ -49,6 +51,7 @@ def rows(seats: Iterable[Seat]) -> list[ClassRow]:
         out.append(
             ClassRow(
                 student=seat.number,
+                name=seat.label,
                 connected=seat.client_id is not None,
                 robot=frame.robot.name,
                 method=method_label(frame.params),
@@ -72,14 +75,14 @@ def markdown(table: list[ClassRow]) -> str:
     if not table:
         return "_No student has a seat yet: they open the demo's address (without the teacher part)._"
     lines = [
-        "| student | robot | method | Γ | ‖e_p‖ | σ_min | |",
-        "|---|---|---|---|---|---|---|",
+        "| # | student | robot | method | Γ | ‖e_p‖ | σ_min | |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in table:
         flag = "**singular**" if r.singular else ""
         away = "" if r.connected else " (away)"
         lines.append(
-            f"| {r.student}{away} | {r.robot} | {r.method} | {_number(r.gamma)} | "
+            f"| {r.student} | {r.name}{away} | {r.robot} | {r.method} | {_number(r.gamma)} | "
             f"{_number(r.error_position, ' m')} | {_number(r.sigma_min)} | {flag} |"
         )
     return "\n".join(lines)

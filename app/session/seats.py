@@ -23,6 +23,11 @@ GRACE_SECONDS = 60.0
 """How long a seat waits for its browser to come back before it is freed, s."""
 TOKEN_PATTERN = re.compile(r"[0-9a-f]{32}")
 """A seat's token: 128 random bits as 32 lowercase hex digits (``secrets.token_hex(16)``)."""
+NAME_LENGTH = 32
+"""Characters a student's name may have."""
+NAME_CHARACTERS = "letters, digits, spaces and . - ' (a letter or digit first)"
+"""What a name may contain, as the refusal says it (nothing the teacher's markdown table would interpret)."""
+_NAME = re.compile(r"[^\W_]+(?:[ .'-]+[^\W_]*)*")
 
 
 class ClassFullError(FiError, RuntimeError):
@@ -43,6 +48,28 @@ class Seat:
     """The teacher's seat: outside the capacity (the teacher always gets in) and out of the class table."""
     holds: dict[str, Any] = field(default_factory=dict)
     """The caller's: e.g. the seat's runner and its view."""
+    name: str = ""
+    """The name its student typed ("" until then: :attr:`label` is then "student N")."""
+
+    @property
+    def label(self) -> str:
+        """How the class table and the spotlight call this student: their name, else "student N"."""
+        return self.name or ("teacher" if self.teacher else f"student {self.number}")
+
+
+def student_name(text: Any) -> str:
+    """A name as a student typed it, trimmed; "" (no name: "student N") for blank text.
+
+    Raises:
+        InvalidParameterError: not a string, longer than ``NAME_LENGTH``, or with a character other than
+            ``NAME_CHARACTERS`` (names the text and what is allowed).
+    """
+    if not isinstance(text, str):
+        raise InvalidParameterError("name", text, f"a text of at most {NAME_LENGTH} {NAME_CHARACTERS}")
+    name = " ".join(text.split())
+    if len(name) > NAME_LENGTH or (name and not _NAME.fullmatch(name)):
+        raise InvalidParameterError("name", text, f"at most {NAME_LENGTH} {NAME_CHARACTERS}")
+    return name
 
 
 class Seats:
@@ -124,6 +151,17 @@ class Seats:
             seat = Seat(token=fresh, number=0 if teacher else self._numbers, client_id=client_id, teacher=teacher)
             self._seats[fresh] = seat
             return seat, how
+
+    def rename(self, seat: Seat, text: Any) -> str:
+        """Give ``seat`` the name ``text`` (:func:`student_name`); returns the name now in force.
+
+        Raises:
+            InvalidParameterError: the text is not a name (the seat keeps its name).
+        """
+        name = student_name(text)
+        with self._lock:
+            seat.name = name
+        return name
 
     def holder(self, token: str | None) -> int | None:
         """The browser connected to the seat of ``token`` now, or None (no such seat, or nobody on it)."""

@@ -35,7 +35,10 @@ One browser's own view (``fi-demo --classroom``, :mod:`app.classroom`):
 
 * :mod:`~app.view.client_view`: the server-like surface (GUI, scene, camera) of one browser, on which the
   view above draws unchanged;
-* :mod:`~app.view.teacher_panel`: the teacher's folder (the class table, "Send my setup to everyone").
+* :mod:`~app.view.teacher_panel`: the teacher's folder (the class table, "Send my setup to everyone", the
+  spotlight's choice);
+* :mod:`~app.view.student_panel`: a student's "You" folder (the name the teacher's table shows);
+* :mod:`~app.view.spotlight`: one student's arm, in grey, on every page of the class (its own thread).
 
 ``tests/test_code_shape.py`` checks that this list names every module.
 """

@@ -54,14 +54,20 @@ class TeachPanels:
         self.atlas = AtlasPanel(self._server, self._bindings, frame, COLORS)
         self.record = RecordPanel(self._server, self._bindings.submit, lambda: self._frame, COLORS)
 
-    def rate_limit(self, guard: Any) -> None:
+    def rate_limit(self, guard: Any, budget: str | None = None) -> list[Any]:
         """Per browser, the controls that start heavy work: an atlas (it holds the simulation thread ~0.1 s per
-        64 x 64 cells), a recording's download, a scenario's download or load (a robot switch)."""
+        64 x 64 cells), a recording's download, a scenario's download or load (a robot switch). Returns the
+        handles limited; ``budget`` prefixes their budgets' names (``Guard.rate_limit``)."""
+        limited = []
         if self.atlas is not None:
-            guard.rate_limit(self.atlas.gui_compute, per_second=ATLAS_PER_S, burst=2)
+            guard.rate_limit(self.atlas.gui_compute, per_second=ATLAS_PER_S, burst=2, budget=_named(budget, "atlas"))
+            limited.append(self.atlas.gui_compute)
         if self.record is not None:
-            for handle in (self.record.gui_stop, self.record.gui_save, self.record.gui_load):
-                guard.rate_limit(handle, per_second=FILES_PER_S, burst=2)
+            for handle, name in ((self.record.gui_stop, "stop"), (self.record.gui_save, "save"),
+                                 (self.record.gui_load, "load")):  # fmt: skip
+                guard.rate_limit(handle, per_second=FILES_PER_S, burst=2, budget=_named(budget, name))
+                limited.append(handle)
+        return limited
 
     def after_render(self, frame: Frame) -> None:
         """After each frame shown in the scene (the render thread): the recording's clock and plot board."""
@@ -74,3 +80,7 @@ class TeachPanels:
         for part in (self.lessons, self.sweep, self.ellipsoids, self.atlas, self.record):
             if part is not None:
                 part.refresh(frame)
+
+
+def _named(budget: str | None, name: str) -> str | None:
+    return None if budget is None else f"{budget}/{name}"

@@ -151,7 +151,7 @@ class Classroom:
         with self._lock:
             # Still wanted: not stopped, the browser still here, the seat not freed while the view was built.
             here = not self._closed and client.client_id in self.server.get_clients()
-            if here and seat.holds.get("runner") is runner:
+            if here and seat.runner is runner:
                 self._views[client.client_id] = (seat, demo)
                 if panel is not None:
                     self._teachers[client.client_id] = panel
@@ -166,10 +166,10 @@ class Classroom:
         with self._lock:
             if self._closed:
                 return None
-            runner = seat.holds.get("runner")
+            runner = seat.runner
             if runner is None:
                 try:
-                    runner = seat.holds["runner"] = self.make_runner()
+                    runner = seat.runner = self.make_runner()
                 except Exception as exc:  # the browser is told; the seat is given back at once
                     logger.exception("classroom: could not set up a seat")
                     self.seats.leave(client.client_id)
@@ -190,8 +190,8 @@ class Classroom:
         if entry is not None:
             entry[1].stop()
         seat = self.seats.leave(client.client_id)
-        if seat is not None and "runner" in seat.holds:
-            seat.holds["runner"].submit(SetIdle(True))
+        if seat is not None and seat.runner is not None:
+            seat.runner.submit(SetIdle(True))
 
     def is_teacher(self, client: viser.ClientHandle) -> bool:
         """Whether the browser's websocket came to the teacher's path with the right token."""
@@ -203,16 +203,16 @@ class Classroom:
     # ------------------------------------------------------------------ the teacher
     def push_setup(self, teacher: Seat) -> str:
         """Every student's session set up as the teacher's is now (its scenario); returns what was done."""
-        runner = teacher.holds.get("runner")
+        runner = teacher.runner
         if runner is None:
             return "Your session is not set up yet."
         frame = runner.frame
         content = scenario_file.dumps(frame)
-        students = [s for s in self.seats.seats() if not s.teacher and s.holds.get("runner") is not None]
+        students = [s for s in self.seats.seats() if not s.teacher and s.runner is not None]
         for seat in students:
-            seat.holds["runner"].submit(LoadScenario(content))
+            seat.runner.submit(LoadScenario(content))
             if frame.lesson is not None:  # the Lessons panel shows the teacher's step
-                seat.holds["runner"].submit(SelectLesson(frame.lesson.lesson, frame.lesson.step))
+                seat.runner.submit(SelectLesson(frame.lesson.lesson, frame.lesson.step))
         sent = f"Sent to {len(students)} student{'s' if len(students) != 1 else ''}: {frame.robot.name}, " + (
             f"case {frame.case}" if frame.case else frame.target_source
         )
@@ -249,7 +249,7 @@ class Classroom:
         """The spotlit student's latest frame and label; None for nobody (and once their seat is freed)."""
         number = self._spotlit
         seat = None if number is None else self._student(number)
-        runner = None if seat is None else seat.holds.get("runner")
+        runner = None if seat is None else seat.runner
         if runner is None:
             return None
         return runner.frame, seat.label
@@ -280,7 +280,7 @@ class Classroom:
         """Free the seats whose browser stayed away longer than the grace period; returns them."""
         gone = self.seats.expire()
         for seat in gone:
-            runner = seat.holds.pop("runner", None)
+            runner, seat.runner = seat.runner, None
             if runner is not None:
                 runner.stop()
             if self.guard is not None:
@@ -321,7 +321,7 @@ class Classroom:
         for _, demo in views:
             demo.stop(timeout)
         for seat in self.seats.seats():
-            runner = seat.holds.get("runner")
+            runner = seat.runner
             if runner is not None:
                 runner.stop(timeout)
 

@@ -56,7 +56,7 @@ def _seats(room) -> str:
 def _gamma(room, number: int) -> float | None:
     """Γ in force in seat ``number`` (0: the teacher's)."""
     seat = next((s for s in room.seats.seats() if s.number == number), None)
-    return None if seat is None else seat.holds["runner"].frame.params.gamma
+    return None if seat is None else seat.runner.frame.params.gamma
 
 
 def test_two_students_keep_their_own_sessions_and_a_reload_finds_its_own(classroom, chromium):

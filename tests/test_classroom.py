@@ -158,13 +158,13 @@ def test_the_teacher_sends_their_setup_to_everyone_and_reads_the_class_table(cla
     seated(room, 2)
     teacher = teacher_page(server, room)
     views = seated(room, 3)
-    mine = next(v for v in views if v.runner is next(s for s in room.seats.seats() if s.teacher).holds["runner"])
+    mine = next(v for v in views if v.runner is next(s for s in room.seats.seats() if s.teacher).runner)
     teacher.ws.send({"type": "GuiUpdateMessage", "uuid": teacher.uuid_of("Γ ="), "updates": {"value": "3e5"}})
     wait_until(lambda: mine.runner.frame.params.gamma == 3e5, what="the teacher's own Γ")
     teacher.ws.send(
         {"type": "GuiUpdateMessage", "uuid": teacher.uuid_of("Send my setup to everyone"), "updates": {"value": True}}
     )
-    students = [s.holds["runner"] for s in room.seats.seats() if not s.teacher]
+    students = [s.runner for s in room.seats.seats() if not s.teacher]
     wait_until(lambda: all(r.frame.params.gamma == 3e5 for r in students), timeout=120, what="every student's Γ")
     wait_until(lambda: teacher.latest_markdown(NOTHING_SENT).startswith("Sent to 2 students: ur5"), what="the result")
     for runner in students:  # each keeps working in its own session afterwards
@@ -229,7 +229,7 @@ def test_a_seat_whose_browser_stays_away_is_freed_and_its_thread_stopped(classro
     Student(server.get_port()).ws.close()
     wait_until(lambda: len(room.seats) == 1 and not room.views(), what="the browser gone, its seat kept")
     (seat,) = room.seats.seats()
-    runner = seat.holds["runner"]
+    runner = seat.runner
     room.seats.grace = 0.0  # as if the grace period were over
     wait_until(lambda: room.reap() or len(room.seats) == 0, what="the seat freed")
     assert not runner.running

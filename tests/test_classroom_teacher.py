@@ -169,14 +169,14 @@ def test_the_push_carries_the_teachers_lesson_step(classroom):
     seated(room, 1)
     teacher = teacher_page(server, room)
     views = seated(room, 2)
-    (mine,) = [v for v in views if v.runner is next(s for s in room.seats.seats() if s.teacher).holds["runner"]]
+    (mine,) = [v for v in views if v.runner is next(s for s in room.seats.seats() if s.teacher).runner]
     lesson = mine.runner.frame.lesson
     last = lesson.choices[-1][0]
     mine.runner.submit(SelectLesson(last, 1))
     wait_until(lambda: (mine.runner.frame.lesson.lesson, mine.runner.frame.lesson.step) == (last, 1), what="step")
     title = mine.runner.frame.lesson.title
     teacher.set_value("Send my setup to everyone", True)
-    (student,) = [s.holds["runner"] for s in room.seats.seats() if not s.teacher]
+    (student,) = [s.runner for s in room.seats.seats() if not s.teacher]
     wait_until(lambda: (student.frame.lesson.lesson, student.frame.lesson.step) == (last, 1), what="the student's step")
     wait_until(lambda: teacher.latest_markdown(NOTHING_SENT).endswith(f"; lesson step “{title}”"), what="the result")
 

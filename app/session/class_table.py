@@ -41,7 +41,7 @@ def rows(seats: Iterable[Seat]) -> list[ClassRow]:
     """The students' rows (teacher seats left out), by seat number."""
     out = []
     for seat in seats:
-        runner = seat.holds.get("runner")
+        runner = seat.runner
         if seat.teacher or runner is None:
             continue
         frame = runner.frame

@@ -4,7 +4,7 @@ A browser keeps its seat's token in its own storage; a browser that connects wit
 browser has left (a reload, Wi-Fi that dropped) within ``GRACE_SECONDS`` gets that seat back, with its
 session as it was. A token that is unknown, malformed, or held by a browser still connected (a second tab of
 the same browser shares its storage) gets a new seat. A seat whose browser has been gone longer is freed.
-No viser here: the clock is injected, and what a seat holds (its runner and view) is the caller's.
+No viser here: the clock is injected, and a seat's runner is the caller's to make and stop.
 """
 
 from __future__ import annotations
@@ -14,10 +14,13 @@ import secrets
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 from fi_core import FiError, InvalidParameterError
+
+if TYPE_CHECKING:  # the type only: a seat holds a runner, seats.py needs none of its machinery
+    from app.session.runner import Runner
 
 GRACE_SECONDS = 60.0
 """How long a seat waits for its browser to come back before it is freed, s."""
@@ -46,8 +49,8 @@ class Seat:
     """When its browser left (the seats' clock), None while connected."""
     teacher: bool = False
     """The teacher's seat: outside the capacity (the teacher always gets in) and out of the class table."""
-    holds: dict[str, Any] = field(default_factory=dict)
-    """The caller's: e.g. the seat's runner and its view."""
+    runner: Runner | None = None
+    """The seat's session, the caller's to make and stop (``app.classroom``); None until its first browser."""
     name: str = ""
     """The name its student typed ("" until then: :attr:`label` is then "student N")."""
 

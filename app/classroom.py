@@ -259,10 +259,6 @@ class Classroom:
         with self._lock:
             return {cid: demo.server for cid, (_, demo) in self._views.items()}
 
-    def class_table(self) -> str:
-        """The class table's text now (``app.session.class_table``)."""
-        return class_table.markdown(class_table.rows(self.seats.seats()))
-
     def refresh_teachers(self) -> None:
         """Show the class table on every teacher's page."""
         with self._lock:

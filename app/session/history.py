@@ -56,11 +56,6 @@ class RingBuffer:
     def __len__(self) -> int:
         return min(self._total - self._start, self.capacity)
 
-    @property
-    def end(self) -> int:
-        """Rows ever appended (the index one past the newest row)."""
-        return self._total
-
     def column(self, name: str) -> int:
         """Index of a column; raises naming the valid columns."""
         try:

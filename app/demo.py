@@ -7,9 +7,9 @@ send nothing but commands), and runs a render thread that shows the latest frame
 the panel and plots at ``PANEL_HZ``. Browsers can connect and leave at any
 time: they all see the one shared scene.
 
-While no browser is connected the demo idles: the runner steps nothing and the render
-thread draws nothing (each wakes up twice a second), whatever plays; the session clock stands still, so a
-browser that connects sees the run resume where it stopped (time never jumps). ``pause_unwatched=False``
+While no browser is connected the demo idles: the runner steps nothing and the render thread draws nothing
+(each wakes up twice a second, and at once on a connection), whatever plays; the session clock stands still,
+so a browser that connects sees the run resume where it stopped (time never jumps). ``pause_unwatched=False``
 keeps it running (tests of the threads).
 """
 
@@ -114,6 +114,8 @@ class Demo:
             self._limited = [self.gui.gui_robot, self.gui.gui_export]
             self._limited += self.gui.teach.rate_limit(guard, budget)  # the atlas, recordings and scenarios
         self._stop = threading.Event()
+        self._connected = threading.Event()
+        """Set when a browser connects: the idle render thread starts drawing at once, not at its next look."""
         self._thread: threading.Thread | None = None
         self._last_seq = frame.seq
         self._last_panel = 0.0
@@ -141,6 +143,7 @@ class Demo:
         with self._clients_lock:
             self._clients.add(client.client_id)
         self._watched_changed()
+        self._connected.set()
 
     def on_client_disconnect(self, client: viser.ClientHandle) -> None:
         with self._clients_lock:
@@ -182,7 +185,8 @@ class Demo:
         while not self._stop.is_set():
             clients = self._watchers()
             if not clients and self.pause_unwatched:  # nobody to draw for: a connection resumes drawing
-                self._stop.wait(IDLE_PERIOD)
+                self._connected.wait(IDLE_PERIOD)
+                self._connected.clear()
                 continue
             start = time.perf_counter()
             frame = self.runner.frame
@@ -236,6 +240,7 @@ class Demo:
     def stop(self, timeout: float = 5.0) -> None:
         """Stop the render thread and the simulation (if owned); the server is the caller's."""
         self._stop.set()
+        self._connected.set()  # an idle render thread wakes up to stop
         if self._thread is not None:
             self._thread.join(timeout)
             self._thread = None

@@ -74,6 +74,29 @@ def test_defect1_ghosts_are_hidden_at_rest_and_fade_in_when_they_part(demo):
     assert not any(m.visible for g in ("dls", "pinv") for m in demo.scene.robots[g].meshes)
 
 
+def test_a_hidden_ghost_is_not_posed_and_a_shown_one_is_posed_where_its_arm_is(demo):
+    # A hidden ghost's poses were sent with every frame: 2 messages per joint and ghost, to every browser,
+    # for nothing that shows (issue 22, item 11: they slowed a drag's frame). It is posed once it shows.
+    frame = show(demo, 50)
+    chain = frame.robot.chain
+
+    def poses(name):
+        return np.array([f.position for f in demo.scene.robots[name].frames[1:]])
+
+    def expected(name, q):
+        return chain.forward(q).T_world_joint[:, :3, 3]
+
+    np.testing.assert_allclose(poses("main"), expected("main", frame.arms["main"].q), atol=1e-9)
+    for ghost in frame.ghosts:
+        assert demo.scene.robots[ghost].opacity == 0.0 and not np.any(poses(ghost)), ghost
+    demo.runner.submit(cmd.SetTarget((4.0, -3.0, 2.5), (0.0, 0.0, 1.0, 0.0)))  # far out: the methods part
+    frame = show(demo, 1500)
+    parted = [g for g in frame.ghosts if demo.scene.robots[g].opacity > 0.0]
+    assert parted
+    for ghost in parted:
+        np.testing.assert_allclose(poses(ghost), expected(ghost, frame.arms[ghost].q), atol=1e-6)
+
+
 # ------------------------------------------------------------------ defect 2: the panel's echo
 @pytest.mark.parametrize("name", list(cases.CASES))
 def test_defect2_choosing_a_case_keeps_its_parameters_exactly(demo, name):

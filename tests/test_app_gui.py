@@ -305,6 +305,42 @@ def test_gizmo_callbacks_queue_the_pose(demo):
     np.testing.assert_allclose(demo.runner.session.params.obstacle.rotation, np.diag([1.0, -1.0, -1.0]), atol=1e-12)
 
 
+def _gizmo_message(gizmo, position, wxyz=(1.0, 0.0, 0.0, 0.0)):
+    """What viser does with a gizmo message before its callback runs on the thread pool: store the pose
+    (``SceneApi._handle_transform_controls_updates``); returns the event that callback then gets."""
+    gizmo._impl.position, gizmo._impl.wxyz = np.array(position, dtype=float), np.array(wxyz, dtype=float)
+    return type("Event", (), {"target": gizmo})()
+
+
+def test_a_frame_drawn_between_a_gizmo_message_and_its_callback_does_not_lose_the_drag(demo):
+    # The render thread used to put the gizmo back on the target in force as soon as the last command was
+    # applied: a frame drawn in the moment between viser storing a drag's pose and the callback reading it
+    # made the callback send the old pose (1 drag in 40 of benchmarks/drag_latency.py went nowhere).
+    start = settle(demo).target_position.copy()
+    first, second = start + np.array([0.05, 0.0, 0.0]), start
+    demo.scene.on_target_gizmo(_gizmo_message(demo.scene.target, first))
+    np.testing.assert_allclose(settle(demo).target_position, first, atol=1e-9)
+    event = _gizmo_message(demo.scene.target, second)
+    demo.runner.advance(5)
+    demo.render_once()  # the render thread, before the callback
+    np.testing.assert_allclose(demo.scene.target.position, second, atol=1e-9)
+    demo.scene.on_target_gizmo(event)
+    np.testing.assert_allclose(settle(demo).target_position, second, atol=1e-9)
+
+
+def test_a_rejected_drag_puts_each_gizmo_back_on_the_pose_in_force(demo):
+    demo.gui.gui_obstacle.value = True
+    frame = settle(demo)
+    target, center = frame.target_position.copy(), frame.obstacle.center.copy()
+    for gizmo, handler in ((demo.scene.target, demo.scene.on_target_gizmo),
+                           (demo.scene.obstacle, demo.scene.on_obstacle_gizmo)):  # fmt: skip
+        handler(_gizmo_message(gizmo, target + 0.1, wxyz=(0.0, 0.0, 0.0, 0.0)))  # no orientation: refused
+        assert settle(demo).notice.startswith("rejected")
+    demo.render_once()
+    np.testing.assert_allclose(demo.scene.target.position, target, atol=1e-9)
+    np.testing.assert_allclose(demo.scene.obstacle.position, center, atol=1e-9)
+
+
 # ------------------------------------------------------------------ scene and panel
 def test_scene_follows_the_frame(demo):
     demo.gui.gui_source.value = "circle"

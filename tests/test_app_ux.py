@@ -7,6 +7,7 @@ browser triggers) or the runner synchronously, and checks the state change. The 
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import threading
@@ -488,12 +489,11 @@ def test_set_idle_is_validated(runner):
     assert "idle" in runner.session.notice and not runner.session.idle
 
 
-def test_the_demo_idles_until_a_browser_connects_and_after_it_leaves(demo):
-    demo.runner.process_pending()
-    assert not demo.watched and demo.runner.session.idle
+@contextlib.contextmanager
+def page_connection(demo):
+    """A websocket as viser's page opens it (the subprotocol names viser's version), open for the block; viser
+    counts a client as connected once it has sent its camera."""
     url = f"ws://127.0.0.1:{demo.server.get_port()}"
-    # A websocket as viser's page opens it (the subprotocol names viser's version); viser counts a client as
-    # connected once it has sent its camera.
     protocol = [f"viser-v{viser.__version__}"]
     with websockets.sync.client.connect(url, open_timeout=20, subprotocols=protocol, max_size=None) as ws:  # type: ignore[list-item]
         camera = viser_messages.ViewerCameraMessage(
@@ -501,11 +501,43 @@ def test_the_demo_idles_until_a_browser_connects_and_after_it_leaves(demo):
             image_height=480, image_width=640, look_at=(0.0, 0.0, 0.0), up_direction=(0.0, 0.0, 1.0),
         )  # fmt: skip
         ws.send(msgspec.msgpack.encode(camera.as_serializable_dict()))
+        yield ws
+
+
+def test_the_demo_idles_until_a_browser_connects_and_after_it_leaves(demo):
+    demo.runner.process_pending()
+    assert not demo.watched and demo.runner.session.idle
+    with page_connection(demo):
         assert wait_for(lambda: demo.watched)
         assert wait_for(lambda: not demo.runner.process_pending() or not demo.runner.session.idle)
     assert wait_for(lambda: not demo.watched)
     demo.runner.process_pending()
     assert demo.runner.session.idle
+
+
+class _WaitRecorder(threading.Event):
+    """An event that says when a thread has started waiting on it."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.waiting = threading.Event()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        self.waiting.set()
+        return super().wait(timeout)
+
+
+def test_a_browser_that_connects_wakes_the_idle_render_thread_at_once(demo, monkeypatch):
+    # The idle render thread looked again only every IDLE_PERIOD: a page opened just after its look waited up to
+    # 0.5 s for its first frame (the first drag of benchmarks/drag_latency.py took 280 ms). With a look every
+    # 10 minutes, only the connection can wake it within the deadline.
+    monkeypatch.setattr("app.demo.IDLE_PERIOD", 600.0)
+    demo._connected = _WaitRecorder()
+    demo.start()
+    assert demo._connected.waiting.wait(60), "the render thread never went idle"
+    renders = demo.scene._renders
+    with page_connection(demo):
+        assert wait_for(lambda: demo.scene._renders > renders, timeout=60), "no frame drawn after the connection"
 
 
 def test_the_status_line_keeps_every_ghost_on_one_line_and_the_speed_limit_box_shows_two_decimals(make_demo, ur5):

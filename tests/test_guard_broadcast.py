@@ -332,9 +332,10 @@ def test_guard_runs_visers_callbacks_on_its_executor(guarded):
     client.close()
 
 
-def test_a_buffer_event_set_from_another_thread_is_set_on_its_loop():
+def test_a_buffer_event_set_from_another_thread_is_set_on_its_loop_once_per_burst():
     # viser's push() sets its buffer's event from the render thread; asyncio.Event.set walks the waiters that
-    # the loop thread changes ("deque mutated during iteration"). The guard's event always sets on the loop.
+    # the loop thread changes ("deque mutated during iteration"). The guard's event always sets on the loop, and
+    # a burst of sets (a frame's dozens of messages) schedules one wake-up, not one each.
     loop = asyncio.new_event_loop()
     runner = threading.Thread(target=loop.run_forever, daemon=True)
     runner.start()
@@ -344,11 +345,21 @@ def test_a_buffer_event_set_from_another_thread_is_set_on_its_loop():
         set_here = event._set_here
         event._set_here = lambda: (setters.append(threading.get_ident()), set_here())
         woke = asyncio.run_coroutine_threadsafe(event.wait(), loop)
+        busy, release = threading.Event(), threading.Event()
+        loop.call_soon_threadsafe(lambda: (busy.set(), release.wait(60)))  # the loop is busy during the burst
+        assert busy.wait(30)
         for _ in range(200):
             event.set()
+        release.set()
         assert woke.result(timeout=30) is True
-        wait_until(lambda: len(setters) == 200, what="every set ran")
-        assert set(setters) == {runner.ident}
+        assert setters == [runner.ident]
+        # Once that wake-up ran, the next set schedules its own: a waiter after a clear is woken too.
+        asyncio.run_coroutine_threadsafe(asyncio.sleep(0), loop).result(timeout=30)
+        loop.call_soon_threadsafe(event.clear)
+        again = asyncio.run_coroutine_threadsafe(event.wait(), loop)
+        event.set()
+        assert again.result(timeout=30) is True
+        assert setters == [runner.ident, runner.ident]
     finally:
         loop.call_soon_threadsafe(loop.stop)
         runner.join(30)

@@ -4,7 +4,8 @@ What the user sees:
 
 * the robot (its URDF meshes, :mod:`app.view.robot_view`) and its end-effector frame;
 * ghost robots driven by the other methods from the same target (FI teal, DLS orange, pinv red; never
-  the main arm's own method), hidden while they coincide with the main arm and fading in as they part;
+  the main arm's own method), hidden while they coincide with the main arm and fading in as they part (a
+  hidden ghost is not posed: no messages for what does not show);
 * the target: a transform gizmo with a yellow ball (rotation rings hidden in the position-only task);
 * trails of the end-effector (blue; ghosts in their colours) and of the reference (yellow), last 3 s;
 * the obstacle (while avoidance is on): a semi-transparent ellipsoid with the semi-axes ``radii`` along the
@@ -22,7 +23,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import viser
@@ -67,6 +68,34 @@ def _segments(points: np.ndarray) -> np.ndarray:
 def _differs(shown: Any, wanted: np.ndarray) -> bool:
     shown = np.asarray(shown, dtype=float)
     return shown.shape != wanted.shape or not np.allclose(shown, wanted, rtol=0.0, atol=1e-9)
+
+
+class Sent(NamedTuple):
+    """The last command a gizmo's callback sent: its ticket and the pose it carried (None before any)."""
+
+    ticket: int
+    position: tuple[float, ...] | None
+    wxyz: tuple[float, ...] | None
+
+
+def _settled(gizmo: Any, sent: Sent, drawn: tuple[np.ndarray, np.ndarray] | None, applied: int,
+             position: np.ndarray, wxyz: np.ndarray) -> bool:  # fmt: skip
+    """Whether a gizmo should be put back on the pose in force: the last command its callback sent was applied
+    (or rejected) and the gizmo shows another pose.
+
+    Not while a browser's move is on its way: viser stores the pose of a gizmo message before it runs the
+    callback on its thread pool, so a gizmo that shows neither what its callback last sent nor what the scene
+    last drew holds a move whose command is not queued yet. Putting it back then made the callback read, and
+    send, the old pose: the drag was lost (``benchmarks/drag_latency.py`` lost 1 drag in 40).
+    """
+    shown_p, shown_q = np.asarray(gizmo.position, dtype=float), np.asarray(gizmo.wxyz, dtype=float)
+    if applied < sent.ticket or not (_differs(shown_p, position) or _differs(shown_q, wxyz)):
+        return False
+    was_sent = sent.position is not None and not (
+        _differs(shown_p, np.asarray(sent.position)) or _differs(shown_q, np.asarray(sent.wxyz))
+    )
+    was_drawn = drawn is not None and not (_differs(shown_p, drawn[0]) or _differs(shown_q, drawn[1]))
+    return was_sent or was_drawn
 
 
 class Scene:
@@ -116,9 +145,11 @@ class Scene:
         self._trail_sent: dict[str, np.ndarray] = {}
         self._ellipsoid_q: np.ndarray | None = None
         self._target_version = -1
-        self._target_ticket = 0
+        self._target_sent = Sent(0, None, None)
+        self._target_drawn: tuple[np.ndarray, np.ndarray] | None = None
         self._obstacle_version = -1
-        self._obstacle_ticket = 0
+        self._obstacle_sent = Sent(0, None, None)
+        self._obstacle_drawn: tuple[np.ndarray, np.ndarray] | None = None
         self._task: str | None = None
         self._obstacle_shown: bool | None = None
 
@@ -190,10 +221,12 @@ class Scene:
 
     # ------------------------------------------------------------------ gizmo callbacks (browser only)
     def on_target_gizmo(self, event: viser.TransformControlsEvent) -> None:
-        self._target_ticket = self.submit(handlers.target_moved(event.target.position, event.target.wxyz))
+        command = handlers.target_moved(event.target.position, event.target.wxyz)
+        self._target_sent = Sent(self.submit(command), command.position, command.wxyz)
 
     def on_obstacle_gizmo(self, event: viser.TransformControlsEvent) -> None:
-        self._obstacle_ticket = self.submit(handlers.obstacle_moved(event.target.position, event.target.wxyz))
+        command = handlers.obstacle_moved(event.target.position, event.target.wxyz)
+        self._obstacle_sent = Sent(self.submit(command), command.position, command.wxyz)
 
     # ------------------------------------------------------------------ rendering
     def rebuilds_for(self, frame: Frame) -> bool:
@@ -216,10 +249,12 @@ class Scene:
             for name, view in self.robots.items():
                 arm = frame.arms.get(name)
                 view.set_visible(arm is not None)
-                if arm is not None:
+                if arm is None:
+                    continue
+                if name != "main":
+                    view.fade(arm.separation)
+                if name == "main" or view.opacity > 0.0:  # a hidden ghost is posed once it shows: 2n messages less
                     view.update(arm.q)
-                    if name != "main":
-                        view.fade(arm.separation)
             self.ee_frame.position = frame.ee_position
             self.ee_frame.wxyz = frame.ee_wxyz
             self._render_target(frame)
@@ -247,12 +282,12 @@ class Scene:
         # While dragging, the browser owns the gizmo. The session moves it when it moves the target itself,
         # when a trajectory drives it, and once a drag's command was applied (or rejected) the gizmo shows
         # the target in force.
-        settled = frame.applied >= self._target_ticket and (
-            _differs(self.target.position, frame.target_position) or _differs(self.target.wxyz, frame.target_wxyz)
-        )
+        settled = _settled(self.target, self._target_sent, self._target_drawn, frame.applied,
+                           frame.target_position, frame.target_wxyz)  # fmt: skip
         if frame.target_source != "drag" or frame.target_version != self._target_version or settled:
             self.target.position = frame.target_position
             self.target.wxyz = frame.target_wxyz
+            self._target_drawn = (self.target.position.copy(), self.target.wxyz.copy())
             self._target_version = frame.target_version
 
     def _render_obstacle(self, frame: Frame) -> None:
@@ -261,12 +296,11 @@ class Scene:
             self.obstacle.visible = o.enabled
             self.control_points.visible = o.enabled
             self._obstacle_shown = o.enabled
-        settled = frame.applied >= self._obstacle_ticket and (
-            _differs(self.obstacle.position, o.center) or _differs(self.obstacle.wxyz, o.wxyz)
-        )
+        settled = _settled(self.obstacle, self._obstacle_sent, self._obstacle_drawn, frame.applied, o.center, o.wxyz)
         if o.version != self._obstacle_version or settled:
             self.obstacle.position = o.center
             self.obstacle.wxyz = o.wxyz
+            self._obstacle_drawn = (self.obstacle.position.copy(), self.obstacle.wxyz.copy())
             self._obstacle_version = o.version
         if o.enabled:
             self.obstacle_shape.scale = tuple(float(r) for r in o.radii)

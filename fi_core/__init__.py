@@ -41,7 +41,7 @@ from fi_core.obstacle import Obstacle, distance_to_center
 from fi_core.obstacle import objective as obstacle_objective
 from fi_core.params import LAMBDA_MAX, METHODS, SimulationParams
 from fi_core.point_kinematics import PointKinematics
-from fi_core.reference import Blend, Circle, Line, Reference, ReferenceSample, StaticPose
+from fi_core.reference import Blend, Circle, Line, Reference, ReferenceSample, StaticPose, StaticPoses
 from fi_core.simulation import Simulation
 from fi_core.snapshot import Snapshot
 from fi_core.solve_ik import solve_ik
@@ -83,6 +83,7 @@ __all__ = [
     "SimulationParams",
     "Snapshot",
     "StaticPose",
+    "StaticPoses",
     "analyze_snapshot",
     "augment_joint_limits",
     "clamp_joint_velocity",

@@ -197,7 +197,7 @@ def signed_error(quat_desired: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, n
     phi and -phi are the same rotation; the one with ``phi_d . phi >= 0`` makes e_o turn the short way round.
 
     Args:
-        quat_desired: (4,) unit wxyz phi_d.
+        quat_desired: (4,) unit wxyz phi_d, or (..., 4): one per rotation.
         R: (..., 3, 3) rotation matrices.
 
     Returns:
@@ -208,13 +208,18 @@ def signed_error(quat_desired: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, n
         return np.array(quat), np.array(e_o)
     q = _shepperd_rows(R)  # (4, ...): components first, so that every line below runs on contiguous rows
     qd = quat_desired
-    q *= np.where(qd.dot(q.reshape(4, -1)).reshape(q.shape[1:]) < 0, -1.0, 1.0) / np.sqrt(np.sum(q * q, axis=0))
+    if qd.ndim == 1:
+        dots = qd.dot(q.reshape(4, -1)).reshape(q.shape[1:])
+    else:  # one phi_d per robot (a batch of targets)
+        dots = np.sum(np.moveaxis(qd, -1, 0) * q, axis=0)
+    q *= np.where(dots < 0, -1.0, 1.0) / np.sqrt(np.sum(q * q, axis=0))
     quat = np.moveaxis(q, 0, -1)
     return quat, orientation_error(qd, quat)  # eq. (34)
 
 
 def orientation_error_batch(quat_desired: np.ndarray, R: np.ndarray) -> np.ndarray | None:
-    """e_o of eq. (34) for a batch of rotations (B, 3, 3) towards one phi_d (4,), without quaternions.
+    """e_o of eq. (34) for a batch of rotations (B, 3, 3) towards one phi_d (4,), or one each (B, 4), without
+    quaternions.
 
     e_o is the vector part of ``phi_d * phi^{-1}`` (phi signed so that its scalar part ``phi_d . phi`` is
     >= 0), whose rotation matrix is ``M = R_d R^T``; so ``e_o = (M_21 - M_12, M_02 - M_20, M_10 - M_01) / (4 w)``
@@ -222,8 +227,11 @@ def orientation_error_batch(quat_desired: np.ndarray, R: np.ndarray) -> np.ndarr
     small: returns None when some error exceeds 120 degrees (w < 1/2), for :func:`signed_error` to handle.
     """
     Rd = as_matrix(quat_desired)
-    Rs = R.transpose(2, 1, 0)  # Rs[l, j, b] = R[b, j, l] (a contiguous view for the batched kinematics)
-    M = Rd.dot(Rs.reshape(3, -1)).reshape(3, 3, -1)  # M[i, j, b] = (R_d R_b^T)[i, j]
+    if Rd.ndim == 2:
+        Rs = R.transpose(2, 1, 0)  # Rs[l, j, b] = R[b, j, l] (a contiguous view for the batched kinematics)
+        M = Rd.dot(Rs.reshape(3, -1)).reshape(3, 3, -1)  # M[i, j, b] = (R_d R_b^T)[i, j]
+    else:  # one R_d per robot
+        M = np.einsum("bik,bjk->ijb", Rd, R)
     one_tr = 1.0 + M[0, 0] + M[1, 1] + M[2, 2]  # 4 w^2
     if not one_tr.min(initial=1.0) >= 1.0:  # some w < 1/2 (or NaN): the quaternion path
         return None

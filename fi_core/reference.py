@@ -61,6 +61,36 @@ class StaticPose:
 
 
 @dataclass(frozen=True, eq=False)  # array fields: compare by identity
+class StaticPoses:
+    """One fixed target pose per robot of a batch: B dragged targets, stepped in one ``Simulation``.
+
+    ``Simulation(chain, params, StaticPoses(P, Q), q0=Q0)`` with ``Q0`` of shape (B, n) moves robot i to
+    ``(P[i], Q[i])``; robot i then equals a single-robot simulation towards ``StaticPose(P[i], Q[i])``.
+    """
+
+    position: np.ndarray
+    """(B, 3) m."""
+    quat: np.ndarray
+    """(B, 4) unit wxyz (each row normalised)."""
+
+    def __post_init__(self) -> None:
+        position = check_array("target positions", self.position, (3,))
+        quat = quaternion.normalize(self.quat, "target quaternions")
+        if position.ndim < 2 or position.shape[:-1] != quat.shape[:-1]:
+            raise InvalidParameterError(
+                "target positions", self.position,
+                f"(B, 3) with one row per row of the (B, 4) quaternions (got {position.shape} and {quat.shape})",
+            )  # fmt: skip
+        object.__setattr__(self, "position", position)
+        object.__setattr__(self, "quat", quat)
+        object.__setattr__(self, "_zeros", np.zeros(position.shape))
+        self._zeros.setflags(write=False)
+
+    def sample(self, t: float) -> ReferenceSample:
+        return ReferenceSample(self.position, self._zeros, self.quat, self._zeros)
+
+
+@dataclass(frozen=True, eq=False)  # array fields: compare by identity
 class Circle:
     """A circle of ``radius`` about ``center`` in the plane normal to ``normal``, at constant orientation.
 

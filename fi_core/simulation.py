@@ -17,11 +17,12 @@ One :meth:`Simulation.step` does, at time t with state (q, Theta):
 The returned :class:`Snapshot` describes the instant t (q(t), u(t), errors at t); the state then holds t + dt.
 If anything non-finite would be produced the step raises :class:`NumericalError` and the state is unchanged.
 
-A batch: ``q0`` of shape (B, n) simulates B robots at once (one reference; every robot shares the scalar
-parameters, and the gains given as (B,) arrays in :class:`SimulationParams` are per robot). Element i then
-equals a single-robot simulation from ``q0[i]`` with ``params.robot(i)`` to ~1e-11 per step (a scalar-gain
-batch shares one squaring count, so its exact step rounds differently). More leading axes (..., n) are
-accepted with scalar gains.
+A batch: ``q0`` of shape (B, n) simulates B robots at once (every robot shares the scalar parameters, and
+the gains given as (B,) arrays in :class:`SimulationParams` are per robot). The reference is shared, or one
+per robot: a reference whose samples are (B, 3) and (B, 4), such as :class:`fi_core.reference.StaticPoses`
+(B dragged targets). Element i then equals a single-robot simulation from ``q0[i]`` with ``params.robot(i)``
+and its own target to ~1e-11 per step (a scalar-gain batch shares one squaring count, so its exact step
+rounds differently). More leading axes (..., n) are accepted with scalar gains.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from fi_core.exceptions import InvalidParameterError, NumericalError, ShapeError
 from fi_core.filtered_inverse import integrate_scalar_single, integrate_theta
 from fi_core.params import LAMBDA_MAX, METHODS, SimulationParams
 from fi_core.point_kinematics import PointKinematics
-from fi_core.reference import Reference, StaticPose
+from fi_core.reference import Reference, StaticPose, StaticPoses
 from fi_core.snapshot import Snapshot
 from fi_core.validation import check_scalar
 
@@ -164,9 +165,13 @@ class Simulation:
         self._reset_theta()
 
     def set_reference(self, reference: Reference) -> None:
-        """Replace the target trajectory (sampled from the current t on)."""
-        if not hasattr(reference, "sample"):
-            raise InvalidParameterError("reference", reference, "an object with sample(t)")
+        """Replace the target trajectory (sampled from the current t on).
+
+        Raises:
+            InvalidParameterError: no ``sample(t)``, or samples of another shape than one target for every
+                robot ((3,) and (4,)) or one each (batch shape + (3,), + (4,)).
+        """
+        _check_reference(reference, self._q.shape[:-1], self._t)
         self._reference = reference
 
     def set_control_points(self, control_points: ControlPoints) -> None:
@@ -192,6 +197,17 @@ class Simulation:
     def current_pose(self) -> StaticPose:
         """A static target at the end-effector's current pose (the first robot's, for a batch)."""
         return self._pose_at(self._q)
+
+    def current_poses(self) -> StaticPoses:
+        """One static target per robot of a batch, each at its own end-effector's current pose.
+
+        Raises:
+            InvalidParameterError: not a batch of shape (B, n).
+        """
+        if self._q.ndim != 2:
+            raise InvalidParameterError("q", self._q.shape, "a batch (B, n) for one pose per robot")
+        p, R, _, _ = self._kinematics(self._q)
+        return StaticPoses(np.array(p, dtype=float), quaternion.from_matrix(np.asarray(R)))
 
     # ------------------------------------------------------------------ internals
     def _pose_at(self, q: np.ndarray) -> StaticPose:
@@ -343,6 +359,20 @@ class Simulation:
             method = self._params.method
             raise NumericalError(
                 f"the {method} step at t = {self._t:.4f} s produced non-finite values; state left unchanged"
+            )
+
+
+def _check_reference(reference: Reference, batch: tuple[int, ...], t: float) -> None:
+    """Raise unless ``reference`` samples one target for every robot or one per robot of ``batch``."""
+    if not hasattr(reference, "sample"):
+        raise InvalidParameterError("reference", reference, "an object with sample(t)")
+    sample = reference.sample(t)
+    for name, k in (("position", 3), ("velocity", 3), ("quat", 4), ("omega", 3)):
+        shape = np.shape(getattr(sample, name))
+        if shape not in ((k,), batch + (k,)):
+            one_each = f" or one per robot {batch + (k,)}" if batch else " (one robot)"
+            raise InvalidParameterError(
+                f"reference {name}", shape, f"samples of shape ({k},){one_each}: {type(reference).__name__}"
             )
 
 

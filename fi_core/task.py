@@ -99,15 +99,15 @@ def compute_task(
         J: (..., 6, n) geometric Jacobian of the controlled point, linear rows first.
         e_p: (..., 3) position error p_d - p, m.
         e_o: (..., 3) orientation error of eq. (34) (pose task; None for "position").
-        reference_velocity: (3,) desired linear velocity, m/s.
-        reference_omega: (3,) desired angular velocity, rad/s.
+        reference_velocity: (3,) desired linear velocity, m/s, or (..., 3): one per robot.
+        reference_omega: (3,) desired angular velocity, rad/s, or (..., 3).
         gains: (m,) or (B, m) diagonal of Lambda over the task rows, 1/s (see :func:`gain_rows`).
 
     Returns:
         ``(K, v)``: (..., m, n) and (..., m), m = 6 for the pose task, ``len(position_axes)`` otherwise.
     """
     if task == "pose":
-        rate = np.concatenate((reference_velocity, reference_omega))
+        rate = np.concatenate((reference_velocity, reference_omega), axis=-1)
         return J, rate + gains * np.concatenate((e_p, e_o), axis=-1)  # eq. (35)
     if position_axes == (0, 1, 2):
         if J.shape[-2] == 3 or J.ndim == 2:  # a batch's 3 rows come batch-last (see point_kinematics_soa)
@@ -116,4 +116,4 @@ def compute_task(
             K = np.ascontiguousarray(J[..., :3, :])  # a batch: contiguous once
         return K, reference_velocity + gains * e_p  # eq. (11)
     ax = list(position_axes)
-    return J[..., ax, :], reference_velocity[ax] + gains * e_p[..., ax]  # eq. (11) on the chosen rows
+    return J[..., ax, :], reference_velocity[..., ax] + gains * e_p[..., ax]  # eq. (11) on the chosen rows

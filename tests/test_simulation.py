@@ -125,6 +125,79 @@ def test_batched_simulation_equals_individual_runs():
         np.testing.assert_allclose(batch.theta[i], single.theta, atol=1e-7)
 
 
+def _targets_apart(chain, Q0):
+    """One target per robot: each one's own pose moved by its own offset and turned by its own angle."""
+    start = fc.Simulation(chain, q0=Q0).current_poses()
+    B = len(Q0)
+    offsets = 0.04 * np.stack((np.cos(np.arange(B)), np.sin(np.arange(B)), np.linspace(-1.0, 1.0, B)), axis=1)
+    turns = fc.quaternion.from_axis_angle(np.array([0.0, 0.0, 1.0]), 0.2 * (np.arange(B) - 1.0))
+    return fc.StaticPoses(start.position + offsets, fc.quaternion.multiply(turns, start.quat))
+
+
+@pytest.mark.parametrize(
+    ("method", "task", "axes", "per_robot_gain"),
+    [("fi", "position", (0, 1, 2), False), ("fi", "pose", (0, 1, 2), True), ("fi", "position", (0, 2), True),
+     ("dls", "pose", (0, 1, 2), False), ("pinv", "position", (0, 1, 2), False)],
+)  # fmt: skip
+def test_a_batch_with_one_target_per_robot_equals_each_robot_alone(method, task, axes, per_robot_gain):
+    # The classroom steps every student's arm in one batch, each towards that student's own target.
+    chain = puma_like()
+    rng = np.random.default_rng(1)
+    Q0 = Q_REGULAR + 0.2 * rng.standard_normal((4, 6))
+    targets = _targets_apart(chain, Q0)
+    lambda_p = np.array([2.0, 5.0, 8.0, 3.0]) if per_robot_gain else 5.0
+    params = fc.SimulationParams(method=method, task=task, position_axes=axes, gamma=1e4, lambda_p=lambda_p)
+    batch = fc.Simulation(chain, params, targets, q0=Q0)
+    snaps = run(batch, 0.2)
+    np.testing.assert_array_equal(snaps[-1].position_ref, targets.position)
+    for i in range(4):
+        alone = fc.Simulation(chain, params.robot(i), fc.StaticPose(targets.position[i], targets.quat[i]), q0=Q0[i])
+        run(alone, 0.2)
+        np.testing.assert_allclose(batch.q[i], alone.q, atol=1e-9, err_msg=f"robot {i}")
+    moved = np.linalg.norm(batch.q - Q0, axis=1)
+    assert np.all(moved > 1e-3), moved  # every robot went somewhere: the comparison is not of resting arms
+
+
+def test_every_robot_held_at_its_own_current_pose_stays_where_it_is():
+    chain = puma_like()
+    Q0 = Q_REGULAR + np.linspace(-0.3, 0.3, 5)[:, None]
+    sim = fc.Simulation(chain, fc.SimulationParams(task="pose", gamma=1e4), q0=Q0)
+    sim.set_reference(sim.current_poses())
+    snap = sim.step(1e-3)
+    np.testing.assert_allclose(snap.position_error, 0.0, atol=1e-12)
+    np.testing.assert_allclose(sim.q, Q0, atol=1e-12)
+
+
+def test_targets_that_do_not_match_the_batch_are_refused_naming_the_shapes():
+    chain = puma_like()
+    Q0 = np.tile(Q_REGULAR, (4, 1))
+    three = _targets_apart(chain, Q0[:3])
+    with pytest.raises(fc.InvalidParameterError, match=r"reference position.*one per robot \(4, 3\).*StaticPoses"):
+        fc.Simulation(chain, q0=Q0, reference=three)
+    with pytest.raises(fc.InvalidParameterError, match=r"reference position.*\(one robot\)"):
+        fc.Simulation(chain, q0=Q_REGULAR).set_reference(three)
+    with pytest.raises(fc.InvalidParameterError, match=r"one row per row of the \(B, 4\) quaternions"):
+        fc.StaticPoses(np.zeros((3, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (2, 1)))
+    with pytest.raises(fc.InvalidParameterError, match="non-zero quaternion"):
+        fc.StaticPoses(np.zeros((2, 3)), np.zeros((2, 4)))
+    with pytest.raises(fc.InvalidParameterError, match="a batch"):
+        fc.Simulation(chain, q0=Q_REGULAR).current_poses()
+
+
+def test_the_readmes_batch_example_brings_every_arm_to_its_own_target():
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    blocks = [b.split("```", 1)[0] for b in text.split("```python\n")[1:]]
+    i = next(i for i, b in enumerate(blocks) if "fc.StaticPoses(" in b)
+    scope: dict = {}
+    for block in blocks[i - 1 : i + 1]:  # it follows the single-arm example and reuses its model
+        exec(compile(block.replace("print(", "errors = ("), "README.md", "exec"), scope)
+    errors = scope["errors"]
+    assert errors.shape == (8,) and np.all(errors < 1e-4), errors
+    np.testing.assert_allclose(scope["snap"].position_ref, scope["start"].position + [0.0, 0.1, 0.0])
+
+
 def test_obstacle_with_zero_gain_reproduces_plain_tracking_and_positive_gain_keeps_away():
     chain = puma_like()
     sim_plain = fc.Simulation(chain, fc.SimulationParams(gamma=1e4), q0=Q_REGULAR)

@@ -75,3 +75,20 @@ def test_a_ghosts_mesh_is_coarser_and_stays_within_a_cell_of_the_robots_shape(na
         assert _nearest(kept, originals).max() <= reach, f"{name} g{group}: a vertex off the robot"
     if name in ("ur5", "panda"):  # the meshes that filled a classroom seat's memory
         assert coarse_bytes * 4 < original_bytes, (coarse_bytes, original_bytes)
+
+
+def test_a_robots_meshes_are_exported_once_however_many_views_show_it(server, monkeypatch):
+    # A classroom builds one main arm per seat: each used to export every mesh to GLB again (and keep its
+    # own copy of the bytes).
+    import trimesh
+
+    model = robots.load("puma560")  # a model object of its own: nothing cached for it yet
+    exports = []
+    real = trimesh.Trimesh.export
+    monkeypatch.setattr(trimesh.Trimesh, "export", lambda self, *a, **k: (exports.append(1), real(self, *a, **k))[1])
+    views = [RobotView(server, model, f"/exports_{i}", None) for i in range(3)]
+    n_meshes = sum(len(ms) for ms in model_meshes(model).meshes.values())
+    assert n_meshes and len(exports) == n_meshes
+    for view in views:
+        assert len(view.meshes) == n_meshes
+        view.remove()

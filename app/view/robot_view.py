@@ -13,6 +13,7 @@ while it coincides with it (it would only tint it), fully shown once it has clea
 
 from __future__ import annotations
 
+import io
 import threading
 import weakref
 from typing import Any, NamedTuple
@@ -105,6 +106,9 @@ class ModelMeshes(NamedTuple):
     merged: dict[int, tuple[np.ndarray, np.ndarray]]
     """group -> (vertices (V, 3), faces (F, 3)) of its meshes merged and coarsened (a ghost's one colour,
     :func:`cluster_vertices`)."""
+    glbs: dict[int, list[bytes]]
+    """group -> each of its meshes as a GLB file (what ``add_mesh_trimesh`` sends), exported once per model:
+    every view of it, in every classroom seat, shares these bytes."""
 
 
 _GROUPS: dict[int, tuple[weakref.ref, ModelMeshes]] = {}
@@ -139,11 +143,18 @@ def model_meshes(model: Any) -> ModelMeshes:
         every = np.vstack([v for v, _ in merged.values()])
         cell = float(np.linalg.norm(every.max(axis=0) - every.min(axis=0))) / GHOST_DETAIL
         merged = {group: cluster_vertices(v, f, cell) for group, (v, f) in merged.items()}
-    result = ModelMeshes(placements, meshes, merged)
+    glbs = {group: [_glb(m) for m in ms] for group, ms in meshes.items()}
+    result = ModelMeshes(placements, meshes, merged, glbs)
     with _GROUPS_LOCK:
         # Forgotten with the model (an id is reused only after its object is gone).
         _GROUPS[key] = (weakref.ref(model, lambda _ref, k=key: _GROUPS.pop(k, None)), result)
     return result
+
+
+def _glb(mesh: Any) -> bytes:
+    with io.BytesIO() as buffer:
+        mesh.export(buffer, file_type="glb")
+        return buffer.getvalue()
 
 
 class RobotView:
@@ -159,15 +170,15 @@ class RobotView:
     def __init__(self, server: viser.ViserServer, model: Any, root: str, color: tuple | None) -> None:
         loaded = model_meshes(model)
         self.placements = loaded.placements
-        groups, merged = loaded.meshes, loaded.merged
+        groups, merged, glbs = loaded.meshes, loaded.merged, loaded.glbs
         chain = model.chain
         self.root = server.scene.add_frame(root, show_axes=False)
         self.frames = [server.scene.add_frame(f"{root}/g{k}", show_axes=False) for k in range(chain.n_dof + 1)]
         self.meshes: list[Any] = []
         for k, ms in groups.items():
             if color is None:
-                for i, m in enumerate(ms):
-                    self.meshes.append(server.scene.add_mesh_trimesh(f"{root}/g{k}/m{i}", m))
+                for i in range(len(ms)):  # add_mesh_trimesh, without exporting the mesh again
+                    self.meshes.append(server.scene.add_glb(f"{root}/g{k}/m{i}", glbs[k][i]))
             else:
                 vertices, faces = merged[k]
                 self.meshes.append(

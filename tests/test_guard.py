@@ -495,6 +495,42 @@ def test_rate_limited_button_runs_burst_then_sustained_rate_per_peer_address(ser
     assert len(runs) == 4 and guard.dropped == {"rate": 28 + 1 + 4}
 
 
+def test_a_named_budget_is_shared_until_forgotten_and_an_unlimited_widget_is_free(served, clock):
+    # A classroom seat's widgets share "<seat>/export"; a view that stops unlimits its widgets, and a seat
+    # that is freed forgets its budgets, so that the next one under that name starts full.
+    server, guard, marker = served
+    runs: list[str] = []
+
+    def button(label: str):
+        handle = server.gui.add_button(label)
+        handle.on_click(lambda _event: runs.append(label))
+        return handle
+
+    a, b = button("A"), button("B")
+    for handle in (a, b):
+        guard.rate_limit(handle, per_second=1e-3, burst=1, budget="seat1/export")
+    client = connect(server).handshake()
+    barrier(client, marker)
+    client.send(update(a, True))
+    client.send(update(b, True))  # the budget A spent
+    barrier(client, marker)
+    assert runs == ["A"] and guard.dropped == {"rate": 1}
+    guard.unlimit(a)
+    for _ in range(3):
+        client.send(update(a, True))
+    late = button("late")
+    guard.rate_limit(late, per_second=1e-3, burst=1, budget="seat1/export")  # the same name: nothing left
+    client.send(update(late, True))
+    barrier(client, marker)
+    assert runs == ["A"] * 4 and guard.dropped == {"rate": 2}
+    guard.forget_budgets("seat1/")
+    fresh = button("fresh")
+    guard.rate_limit(fresh, per_second=1e-3, burst=1, budget="seat1/export")  # a new seat under that name
+    client.send(update(fresh, True))
+    wait_until(lambda: runs[-1:] == ["fresh"], what="the fresh budget's click")
+    assert guard.dropped == {"rate": 2}
+
+
 def test_token_bucket_refills_at_its_rate():
     clock = FakeClock()
     bucket = TokenBucket(RateLimit(per_second=2.0, burst=3.0), clock)

@@ -368,7 +368,7 @@ def _check_reference(reference: Reference, batch: tuple[int, ...], t: float) -> 
         raise InvalidParameterError("reference", reference, "an object with sample(t)")
     sample = reference.sample(t)
     for name, k in (("position", 3), ("velocity", 3), ("quat", 4), ("omega", 3)):
-        shape = np.shape(getattr(sample, name))
+        shape = np.shape(getattr(sample, name, None))  # no such field: () and the message below
         if shape not in ((k,), batch + (k,)):
             one_each = f" or one per robot {batch + (k,)}" if batch else " (one robot)"
             raise InvalidParameterError(

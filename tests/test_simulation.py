@@ -125,26 +125,28 @@ def test_batched_simulation_equals_individual_runs():
         np.testing.assert_allclose(batch.theta[i], single.theta, atol=1e-7)
 
 
-def _targets_apart(chain, Q0):
-    """One target per robot: each one's own pose moved by its own offset and turned by its own angle."""
+def _targets_apart(chain, Q0, turn=0.2):
+    """One target per robot: each one's own pose moved by its own offset and turned by its own angle (rad)."""
     start = fc.Simulation(chain, q0=Q0).current_poses()
     B = len(Q0)
     offsets = 0.04 * np.stack((np.cos(np.arange(B)), np.sin(np.arange(B)), np.linspace(-1.0, 1.0, B)), axis=1)
-    turns = fc.quaternion.from_axis_angle(np.array([0.0, 0.0, 1.0]), 0.2 * (np.arange(B) - 1.0))
+    turns = fc.quaternion.from_axis_angle(np.array([0.0, 0.0, 1.0]), turn * (np.arange(B) - 1.0))
     return fc.StaticPoses(start.position + offsets, fc.quaternion.multiply(turns, start.quat))
 
 
 @pytest.mark.parametrize(
-    ("method", "task", "axes", "per_robot_gain"),
-    [("fi", "position", (0, 1, 2), False), ("fi", "pose", (0, 1, 2), True), ("fi", "position", (0, 2), True),
-     ("dls", "pose", (0, 1, 2), False), ("pinv", "position", (0, 1, 2), False)],
+    ("method", "task", "axes", "per_robot_gain", "turn"),
+    [("fi", "position", (0, 1, 2), False, 0.2), ("fi", "pose", (0, 1, 2), True, 0.2),
+     ("fi", "position", (0, 2), True, 0.2), ("dls", "pose", (0, 1, 2), False, 0.2),
+     ("pinv", "position", (0, 1, 2), False, 0.2),
+     ("fi", "pose", (0, 1, 2), False, 2.3)],  # errors beyond 120 degrees: the quaternion path of a batch
 )  # fmt: skip
-def test_a_batch_with_one_target_per_robot_equals_each_robot_alone(method, task, axes, per_robot_gain):
+def test_a_batch_with_one_target_per_robot_equals_each_robot_alone(method, task, axes, per_robot_gain, turn):
     # The classroom steps every student's arm in one batch, each towards that student's own target.
     chain = puma_like()
     rng = np.random.default_rng(1)
     Q0 = Q_REGULAR + 0.2 * rng.standard_normal((4, 6))
-    targets = _targets_apart(chain, Q0)
+    targets = _targets_apart(chain, Q0, turn)
     lambda_p = np.array([2.0, 5.0, 8.0, 3.0]) if per_robot_gain else 5.0
     params = fc.SimulationParams(method=method, task=task, position_axes=axes, gamma=1e4, lambda_p=lambda_p)
     batch = fc.Simulation(chain, params, targets, q0=Q0)

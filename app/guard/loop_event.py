@@ -9,8 +9,9 @@ once.
 
 The render thread queues dozens of messages per frame, each one a ``set()``: only the first of them schedules
 a wake-up (a write to the loop's self-pipe and a turn of the loop); the others find it still pending and
-leave it at that, since the one wake-up will find their messages too. That halves the cost of drawing a frame
-(a syscall per message) and leaves the interpreter to the simulation (issue 22, item 11: drag latency).
+leave it at that, since the one wake-up will find their messages too. That saves a syscall and a turn of the
+loop per message (in a profile, the wake-ups were about a third of drawing a frame) and leaves the interpreter
+to the simulation (issue 22, item 11: drag latency).
 """
 
 from __future__ import annotations

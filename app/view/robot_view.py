@@ -33,8 +33,8 @@ FADE_LEVELS = 4
 """Opacity steps between hidden and full (fewer messages than a continuous fade)."""
 GHOST_DETAIL = 120
 """A ghost's mesh keeps one vertex per cell of 1/GHOST_DETAIL of the robot's size (5 mm on a UR5 or a Panda):
-a translucent one-colour shape shows no finer detail, and every browser loads, and every classroom seat keeps,
-6-8x fewer bytes of it (UR5: 1.9 MB per ghost -> 0.3 MB; Panda: 6.1 MB -> 0.8 MB)."""
+a translucent one-colour shape shows no finer detail, and every browser loads 6-8x fewer bytes of it (UR5:
+1.9 MB per ghost -> 0.3 MB; Panda: 6.1 MB -> 0.8 MB)."""
 
 
 def ghost_opacity(separation: float) -> float:
